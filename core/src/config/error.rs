@@ -1,0 +1,178 @@
+//! Reading a TOML file into a typed struct, with errors a person can act on:
+//! `robots/x/robot.toml:12:1: key `joints.left_knee.kpp`: unknown field `kpp`,
+//! expected one of `torque_limit`, `velocity_limit`, `kp`, `kd` (did you mean `kp`?)`.
+
+use serde::de::DeserializeOwned;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A configuration error located in its file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    pub file: PathBuf,
+    /// 1-based line and column of the offending text (0 when unknown, e.g. a missing key).
+    pub line: usize,
+    pub column: usize,
+    /// Dotted path of the key (`stages.balance.mu`), empty for the whole file.
+    pub key: String,
+    pub message: String,
+    /// The nearest valid key when the key looks like a typo.
+    pub suggestion: Option<String>,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.file.display())?;
+        if self.line > 0 {
+            write!(f, ":{}:{}", self.line, self.column)?;
+        }
+        if !self.key.is_empty() {
+            write!(f, ": key `{}`", self.key)?;
+        }
+        write!(f, ": {}", self.message)?;
+        if let Some(s) = &self.suggestion {
+            write!(f, " (did you mean `{s}`?)")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+impl ConfigError {
+    /// An error about `key` in `file` that has no position of its own (found
+    /// by a cross-check after parsing).
+    pub fn at_key(file: &Path, key: impl Into<String>, message: impl Into<String>) -> Self {
+        ConfigError { file: file.to_path_buf(), line: 0, column: 0, key: key.into(), message: message.into(), suggestion: None }
+    }
+
+    /// Locates `key` in the file's text (best effort) so cross-check errors
+    /// also point at a line.
+    pub fn located(mut self, text: &str) -> Self {
+        if self.line == 0 {
+            if let Some(offset) = find_key(text, &self.key) {
+                (self.line, self.column) = line_column(text, offset);
+            }
+        }
+        self
+    }
+}
+
+/// Reads `path` and deserialises it as `T`.
+pub fn load_toml_file<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::at_key(path, "", format!("cannot read: {e}")))?;
+    parse_toml_str(&text, path)
+}
+
+/// Deserialises TOML `text` (from `path`, for messages) as `T`.
+pub fn parse_toml_str<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, ConfigError> {
+    let de = toml::de::Deserializer::parse(text).map_err(|e| from_toml(&e, text, path, String::new()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let key = e.path().to_string();
+        let key = if key == "." { String::new() } else { key };
+        from_toml(e.inner(), text, path, key)
+    })
+}
+
+fn from_toml(e: &toml::de::Error, text: &str, path: &Path, key: String) -> ConfigError {
+    let (line, column) = e.span().map(|s| line_column(text, s.start)).unwrap_or((0, 0));
+    let message = e.message().trim().to_string();
+    let suggestion = typo_suggestion(&message);
+    ConfigError { file: path.to_path_buf(), line, column, key, message, suggestion }
+}
+
+/// 1-based (line, column) of a byte offset.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// For serde's "unknown field `x`, expected one of `a`, `b`" (or "unknown
+/// variant"), the expected name closest to `x`, if it is close enough.
+fn typo_suggestion(message: &str) -> Option<String> {
+    let rest = message.strip_prefix("unknown field `").or_else(|| message.strip_prefix("unknown variant `"))?;
+    let (got, rest) = rest.split_once('`')?;
+    let candidates = rest.split('`').skip(1).step_by(2);
+    candidates
+        .map(|c| (strsim::damerau_levenshtein(got, c), c))
+        .filter(|(d, c)| *d <= 2.max(c.len() / 3))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c.to_string())
+}
+
+/// Byte offset of the last segment of a dotted key in TOML text: a `name =`
+/// assignment or a `[table.name]` header (best effort, for cross-checks).
+fn find_key(text: &str, key: &str) -> Option<usize> {
+    let last = key.rsplit('.').next().filter(|s| !s.is_empty())?;
+    let mut offset = 0;
+    for line in text.split_inclusive('\n') {
+        let trimmed = line.trim_start();
+        let indent = line.len() - trimmed.len();
+        let is_assignment = trimmed.strip_prefix(last).is_some_and(|r| r.trim_start().starts_with('='));
+        let is_header = trimmed.starts_with('[') && trimmed.trim_end().trim_end_matches(']').ends_with(last);
+        if is_assignment || is_header {
+            return Some(offset + indent);
+        }
+        if let Some(pos) = line.find(&format!("{last} =")).or_else(|| line.find(&format!("{last}="))) {
+            return Some(offset + pos);
+        }
+        offset += line.len();
+    }
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::Deserialize;
+
+    #[derive(Deserialize, Debug)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Gains {
+        kp: f64,
+        kd: f64,
+    }
+
+    #[derive(Deserialize, Debug)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct File {
+        name: String,
+        gains: Gains,
+    }
+
+    fn err(text: &str) -> ConfigError {
+        parse_toml_str::<File>(text, Path::new("x.toml")).unwrap_err()
+    }
+
+    #[test]
+    fn unknown_key_names_line_key_and_suggestion() {
+        let e = err("name = \"a\"\n[gains]\nkp = 1.0\nkpp = 2.0\n");
+        assert_eq!((e.line, e.key.as_str(), e.suggestion.as_deref()), (4, "gains.kpp", Some("kp")));
+        let e = err("name = \"a\"\n[gains]\nkp = 1.0\nkdd = 2.0\n");
+        assert_eq!(e.suggestion.as_deref(), Some("kd"));
+        assert!(e.to_string().starts_with("x.toml:4:1: key `gains.kdd`: unknown field `kdd`"), "{e}");
+    }
+
+    #[test]
+    fn wrong_type_names_the_key_and_expectation() {
+        let e = err("name = \"a\"\n[gains]\nkp = \"high\"\nkd = 2.0\n");
+        assert_eq!((e.line, e.key.as_str()), (3, "gains.kp"));
+        assert!(e.message.contains("expected f64") || e.message.contains("invalid type"), "{}", e.message);
+    }
+
+    #[test]
+    fn syntax_error_has_position() {
+        let e = err("name = \"a\"\n[gains\n");
+        assert_eq!(e.line, 2);
+    }
+
+    #[test]
+    fn missing_key_is_named() {
+        let e = err("name = \"a\"\n[gains]\nkp = 1.0\n");
+        assert!(e.message.contains("missing field `kd`"), "{}", e.message);
+    }
+}
