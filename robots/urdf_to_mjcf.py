@@ -1,0 +1,317 @@
+"""URDF -> MuJoCo MJCF for stride's robots (primitive geometry, no meshes).
+
+The URDF is the single source of truth. This converter keeps the mechanism
+exactly:
+
+* every moving URDF link becomes a body of the same name; every joint keeps its
+  name (revolute -> limited hinge, continuous -> unlimited hinge);
+* fixed-joint child links are merged into their moving parent: masses and
+  inertias are combined about the combined CoM (the same merge pinocchio's URDF
+  parser does), their frames become <site>s of the same name, their geometry is
+  moved into the parent body;
+* inertias are written as `fullinertia` about the CoM, in the body frame, with
+  17 significant digits, so MuJoCo's and pinocchio's mass matrices agree to
+  round-off;
+* armature, damping and friction loss are 0 (stated explicitly);
+* one <motor> per actuated joint, named after it, ctrlrange = forcerange = the
+  URDF effort limit.
+
+Usage (normally called by make_robots.py):
+    python urdf_to_mjcf.py robot.urdf scene.xml
+"""
+from __future__ import annotations
+
+import math
+import sys
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def fmt(x: float) -> str:
+    x = float(x)
+    if x == 0.0:
+        return "0"
+    return repr(x)
+
+
+def vec(s: str | None, n: int = 3) -> np.ndarray:
+    if s is None:
+        return np.zeros(n)
+    return np.array([float(t) for t in s.split()])
+
+
+def rpy_to_matrix(rpy: np.ndarray) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def matrix_to_quat_wxyz(R: np.ndarray) -> np.ndarray:
+    tr = np.trace(R)
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif R[1, 1] > R[2, 2]:
+        s = math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    q = np.array(q)
+    return q / np.linalg.norm(q)
+
+
+@dataclass
+class Inertia:
+    mass: float = 0.0
+    com: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    I: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))  # about the CoM, link axes
+
+    def transformed(self, R: np.ndarray, p: np.ndarray) -> "Inertia":
+        """Express in the parent frame, where this frame has pose (R, p)."""
+        return Inertia(self.mass, R @ self.com + p, R @ self.I @ R.T)
+
+    def __add__(self, o: "Inertia") -> "Inertia":
+        m = self.mass + o.mass
+        if m == 0.0:
+            return Inertia()
+        c = (self.mass * self.com + o.mass * o.com) / m
+
+        def shift(inr: Inertia) -> np.ndarray:
+            d = inr.com - c
+            return inr.I + inr.mass * (np.dot(d, d) * np.eye(3) - np.outer(d, d))
+
+        return Inertia(m, c, shift(self) + shift(o))
+
+
+@dataclass
+class Link:
+    name: str
+    inertia: Inertia
+    geoms: list  # (kind 'visual'|'collision', type, params dict, R, p) in this link's frame
+    sites: list = field(default_factory=list)  # (name, R, p)
+
+
+def parse_urdf(path: str):
+    root = ET.parse(path).getroot()
+    links = {}
+    for le in root.findall("link"):
+        inertia = Inertia()
+        ie = le.find("inertial")
+        if ie is not None:
+            o = ie.find("origin")
+            xyz = vec(o.get("xyz")) if o is not None else np.zeros(3)
+            rpy = vec(o.get("rpy")) if o is not None else np.zeros(3)
+            m = float(ie.find("mass").get("value"))
+            a = ie.find("inertia").attrib
+            Ic = np.array([
+                [float(a["ixx"]), float(a["ixy"]), float(a["ixz"])],
+                [float(a["ixy"]), float(a["iyy"]), float(a["iyz"])],
+                [float(a["ixz"]), float(a["iyz"]), float(a["izz"])],
+            ])
+            R = rpy_to_matrix(rpy)
+            inertia = Inertia(m, xyz, R @ Ic @ R.T)
+        geoms = []
+        for kind in ("visual", "collision"):
+            for ge in le.findall(kind):
+                o = ge.find("origin")
+                xyz = vec(o.get("xyz")) if o is not None else np.zeros(3)
+                rpy = vec(o.get("rpy")) if o is not None else np.zeros(3)
+                g = ge.find("geometry")[0]
+                geoms.append((kind, g.tag, dict(g.attrib), rpy_to_matrix(rpy), xyz, ge.get("name")))
+        links[le.get("name")] = Link(le.get("name"), inertia, geoms)
+    joints = []
+    for je in root.findall("joint"):
+        o = je.find("origin")
+        lim = je.find("limit")
+        ax = je.find("axis")
+        joints.append(dict(
+            name=je.get("name"), type=je.get("type"),
+            parent=je.find("parent").get("link"), child=je.find("child").get("link"),
+            R=rpy_to_matrix(vec(o.get("rpy")) if o is not None else np.zeros(3)),
+            p=vec(o.get("xyz")) if o is not None else np.zeros(3),
+            axis=vec(ax.get("xyz")) if ax is not None else np.array([1.0, 0, 0]),
+            lower=float(lim.get("lower", 0)) if lim is not None else None,
+            upper=float(lim.get("upper", 0)) if lim is not None else None,
+            effort=float(lim.get("effort")) if lim is not None and lim.get("effort") else None,
+            velocity=float(lim.get("velocity")) if lim is not None and lim.get("velocity") else None,
+        ))
+    children = {j["child"] for j in joints}
+    roots = [n for n in links if n not in children]
+    assert len(roots) == 1, roots
+    return root.get("name"), links, joints, roots[0]
+
+
+def merge_fixed(links, joints, root):
+    """Fold fixed-joint children into their parents. Returns (links, moving joints)."""
+    by_parent = {}
+    for j in joints:
+        by_parent.setdefault(j["parent"], []).append(j)
+
+    def fold(name, R, p, into: Link):
+        # everything of `name` (a fixed descendant at pose R,p in `into`) goes into `into`
+        for j in by_parent.get(name, []):
+            if j["type"] != "fixed":
+                continue
+            c = links[j["child"]]
+            Rc, pc = R @ j["R"], R @ j["p"] + p
+            into.inertia = into.inertia + c.inertia.transformed(Rc, pc)
+            for (kind, t, prm, Rg, pg, gname) in c.geoms:
+                into.geoms.append((kind, t, prm, Rc @ Rg, Rc @ pg + pc, gname))
+            into.sites.append((c.name, Rc, pc))
+            fold(c.name, Rc, pc, into)
+
+    moving = {root} | {j["child"] for j in joints if j["type"] != "fixed"}
+    for n in moving:
+        fold(n, np.eye(3), np.zeros(3), links[n])
+    mj = [j for j in joints if j["type"] != "fixed"]
+    # a fixed joint below a fixed link below a moving joint is handled by the recursion;
+    # a moving joint whose parent is a fixed link would need re-parenting:
+    for j in mj:
+        assert j["parent"] in moving, f"moving joint {j['name']} hangs below a fixed link"
+    return {n: links[n] for n in moving}, mj
+
+
+def geom_xml(kind, t, prm, R, p, gname):
+    a = {}
+    if gname:
+        a["name"] = gname
+    if t == "sphere":
+        a["type"] = "sphere"
+        a["size"] = fmt(prm["radius"])
+    elif t == "box":
+        a["type"] = "box"
+        a["size"] = " ".join(fmt(float(s) / 2) for s in prm["size"].split())
+    elif t == "cylinder":
+        a["type"] = "cylinder"
+        a["size"] = f"{fmt(prm['radius'])} {fmt(float(prm['length']) / 2)}"
+    elif t == "capsule":  # not URDF standard, but accepted by some parsers; unused here
+        a["type"] = "capsule"
+        a["size"] = f"{fmt(prm['radius'])} {fmt(float(prm['length']) / 2)}"
+    else:
+        raise ValueError(f"unsupported geometry {t}")
+    a["pos"] = " ".join(fmt(x) for x in p)
+    if not np.allclose(R, np.eye(3)):
+        a["quat"] = " ".join(fmt(x) for x in matrix_to_quat_wxyz(R))
+    a["class"] = "collision" if kind == "collision" else "visual"
+    return a
+
+
+def convert(urdf_path: str, out_path: str, *, base_pos=(0.0, 0.0, 1.0), key_joints: dict | None = None,
+            floor_friction: float = 1.0) -> None:
+    name, links, joints, root = parse_urdf(urdf_path)
+    links, mjoints = merge_fixed(links, joints, root)
+    by_parent = {}
+    for j in mjoints:
+        by_parent.setdefault(j["parent"], []).append(j)
+    # Children in pinocchio's order: urdfdom keeps joints in a std::map, so a link's
+    # children are visited in joint-name order. Writing bodies in that order makes
+    # MuJoCo's dof order equal pinocchio's (the scripts still map by name).
+    for v in by_parent.values():
+        v.sort(key=lambda j: j["name"])
+
+    m = ET.Element("mujoco", model=name)
+    ET.SubElement(m, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    m.append(ET.Comment(
+        " Solver settings, on purpose: 1 kHz like the controller; implicitfast integrates joint "
+        "damping/PD-like velocity terms stably at no extra cost; elliptic friction cones with "
+        "impratio 10 make foot/wheel contacts stick instead of creeping; Newton solver with 100 "
+        "iterations and a tight tolerance so contact forces are converged each step. "))
+    ET.SubElement(m, "option", timestep="0.001", integrator="implicitfast", cone="elliptic",
+                  impratio="10", solver="Newton", iterations="100", ls_iterations="50",
+                  tolerance="1e-10", gravity="0 0 -9.81")
+    ET.SubElement(m, "size", memory="10M")
+    d = ET.SubElement(m, "default")
+    d.append(ET.Comment(" armature, damping, frictionloss 0 so M matches pinocchio exactly "))
+    ET.SubElement(d, "joint", armature="0", damping="0", frictionloss="0")
+    ET.SubElement(d, "motor", gear="1")
+    dv = ET.SubElement(d, "default", {"class": "visual"})
+    ET.SubElement(dv, "geom", contype="0", conaffinity="0", group="1", rgba="0.7 0.7 0.75 1")
+    dc = ET.SubElement(d, "default", {"class": "collision"})
+    dc.append(ET.Comment(" robot geoms collide with the floor only (contype 2 vs floor conaffinity 2), never with each other "))
+    ET.SubElement(dc, "geom", contype="2", conaffinity="1", condim="3", group="3",
+                  friction=f"{fmt(floor_friction)} 0.005 0.0001", rgba="0.9 0.4 0.2 0.5")
+    vis = ET.SubElement(m, "visual")
+    ET.SubElement(vis, "headlight", ambient="0.4 0.4 0.4", diffuse="0.6 0.6 0.6")
+    asset = ET.SubElement(m, "asset")
+    ET.SubElement(asset, "texture", name="grid", type="2d", builtin="checker", width="512", height="512",
+                  rgb1="0.25 0.3 0.35", rgb2="0.35 0.4 0.45")
+    ET.SubElement(asset, "material", name="grid", texture="grid", texrepeat="8 8", reflectance="0.1")
+    wb = ET.SubElement(m, "worldbody")
+    ET.SubElement(wb, "light", pos="0 0 3", dir="0 0 -1", directional="true")
+    ET.SubElement(wb, "geom", name="floor", type="plane", size="0 0 0.05", material="grid",
+                  contype="1", conaffinity="2", condim="3", friction=f"{fmt(floor_friction)} 0.005 0.0001")
+
+    def emit_body(parent_el, lname, R, p, joint):
+        attrs = {"name": lname, "pos": " ".join(fmt(x) for x in p)}
+        if not np.allclose(R, np.eye(3)):
+            attrs["quat"] = " ".join(fmt(x) for x in matrix_to_quat_wxyz(R))
+        b = ET.SubElement(parent_el, "body", attrs)
+        if joint is None:
+            ET.SubElement(b, "freejoint", name="root")
+        else:
+            ja = {"name": joint["name"], "type": "hinge", "axis": " ".join(fmt(x) for x in joint["axis"])}
+            if joint["type"] == "revolute":
+                ja["range"] = f"{fmt(joint['lower'])} {fmt(joint['upper'])}"
+            ET.SubElement(b, "joint", ja)
+        L = links[lname]
+        I = L.inertia.I
+        ET.SubElement(b, "inertial", pos=" ".join(fmt(x) for x in L.inertia.com), mass=fmt(L.inertia.mass),
+                      fullinertia=" ".join(fmt(x) for x in (I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])))
+        for g in L.geoms:
+            ET.SubElement(b, "geom", geom_xml(*g))
+        for (sname, Rs, ps) in L.sites:
+            sa = {"name": sname, "pos": " ".join(fmt(x) for x in ps), "size": "0.01"}
+            if not np.allclose(Rs, np.eye(3)):
+                sa["quat"] = " ".join(fmt(x) for x in matrix_to_quat_wxyz(Rs))
+            ET.SubElement(b, "site", sa)
+        for j in by_parent.get(lname, []):
+            emit_body(b, j["child"], j["R"], j["p"], j)
+
+    emit_body(wb, root, np.eye(3), np.array(base_pos, dtype=float), None)
+
+    act = ET.SubElement(m, "actuator")
+    for j in _tree_order(root, by_parent):
+        e = j["effort"]
+        ET.SubElement(act, "motor", name=j["name"], joint=j["name"], ctrlrange=f"{fmt(-e)} {fmt(e)}",
+                      forcerange=f"{fmt(-e)} {fmt(e)}")
+    sens = ET.SubElement(m, "sensor")
+    ET.SubElement(sens, "gyro", name="imu_gyro", site="imu")
+    ET.SubElement(sens, "accelerometer", name="imu_acc", site="imu")
+    ET.SubElement(sens, "framequat", name="imu_quat", objtype="site", objname="imu")
+    if key_joints is not None:
+        qpos = list(base_pos) + [1.0, 0.0, 0.0, 0.0]
+        for j in _tree_order(root, by_parent):
+            qpos.append(key_joints[j["name"]])
+        kf = ET.SubElement(m, "keyframe")
+        ET.SubElement(kf, "key", name="standing", qpos=" ".join(fmt(x) for x in qpos))
+    ET.indent(m, space="  ")
+    header = f"<!-- GENERATED from {urdf_path.split('/')[-1]} by robots/urdf_to_mjcf.py (via make_robots.py). Do not edit by hand. -->\n"
+    with open(out_path, "w") as f:
+        f.write(header)
+        f.write(ET.tostring(m, encoding="unicode"))
+        f.write("\n")
+
+
+def _tree_order(root, by_parent):
+    out = []
+
+    def rec(n):
+        for j in by_parent.get(n, []):
+            out.append(j)
+            rec(j["child"])
+
+    rec(root)
+    return out
+
+
+if __name__ == "__main__":
+    convert(sys.argv[1], sys.argv[2])
