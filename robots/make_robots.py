@@ -122,6 +122,7 @@ PF = dict(
 
 
 def point_foot():
+    LEG_KP, LEG_KD = 100.0, 3.0  # holds the standing posture within ~0.05 rad under the robot's weight
     b = Builder("point_foot")
     b.link("base", 9.6, [0.033, 0.003, 0.035], box_inertia(9.6, (0.22, 0.26, 0.20), (0.04, -0.03, 0.02)),
            geoms=[vis_box((0.22, 0.26, 0.20), (0, 0, 0.03)),
@@ -143,11 +144,11 @@ def point_foot():
                       ("visual", "sphere", {"radius": r}, (0, 0, 0), (0, 0, 0), None)])
         abd = (-0.5, 0.6) if side == "left" else (-0.6, 0.5)
         b.joint(f"{side}_hip_abduction", "revolute", "base", f"{side}_hip", (0, s * PF["hip_y"], PF["hip_z"]),
-                (1, 0, 0), abd[0], abd[1], 80.0, 15.0, kp=60.0, kd=2.0)
+                (1, 0, 0), abd[0], abd[1], 80.0, 15.0, kp=LEG_KP, kd=LEG_KD)
         b.joint(f"{side}_hip_flexion", "revolute", f"{side}_hip", f"{side}_thigh", (0, 0, PF["flex_z"]),
-                (0, 1, 0), -1.2, 1.6, 80.0, 15.0, kp=60.0, kd=2.0)
+                (0, 1, 0), -1.2, 1.6, 80.0, 15.0, kp=LEG_KP, kd=LEG_KD)
         b.joint(f"{side}_knee", "revolute", f"{side}_thigh", f"{side}_shank", (0, 0, -PF["thigh"]),
-                (0, 1, 0), -2.6, 0.1, 80.0, 15.0, kp=60.0, kd=2.0)
+                (0, 1, 0), -2.6, 0.1, 80.0, 15.0, kp=LEG_KP, kd=LEG_KD)
         b.joint(f"{side}_foot_joint", "fixed", f"{side}_shank", f"{side}_foot", (0, 0, -PF["shank"]))
     standing = {}
     for side in ("left", "right"):
@@ -167,6 +168,7 @@ WH = dict(hip_y=0.12, hip_z=-0.06, flex_z=-0.08, thigh=0.28, shank=0.28, wheel_y
 
 
 def wheel_legged_humanoid():
+    LEG_KP, LEG_KD = 150.0, 4.0  # the legs carry 32 kg: softer gains let the knees fold
     b = Builder("wheel_legged_humanoid")
     b.link("base", 6.0, [0.02, -0.002, 0.012], box_inertia(6.0, (0.18, 0.26, 0.14), (0.03, 0.02, -0.04)),
            geoms=[vis_box((0.18, 0.26, 0.14), (0, 0, 0)),
@@ -189,11 +191,11 @@ def wheel_legged_humanoid():
                       ("visual", "cylinder", {"radius": r, "length": w}, (0, 0, 0), (math.pi / 2, 0, 0), None),
                       vis_box((0.02, w + 0.002, 0.2), (0, 0, 0))])  # spoke, to see it turn
         b.joint(f"{side}_hip_abduction", "revolute", "base", f"{side}_hip", (0, s * WH["hip_y"], WH["hip_z"]),
-                (1, 0, 0), -0.5, 0.5, 80.0, 15.0, kp=60.0, kd=2.0)
+                (1, 0, 0), -0.5, 0.5, 80.0, 15.0, kp=LEG_KP, kd=LEG_KD)
         b.joint(f"{side}_hip_flexion", "revolute", f"{side}_hip", f"{side}_thigh", (0, 0, WH["flex_z"]),
-                (0, 1, 0), -1.2, 1.8, 80.0, 15.0, kp=60.0, kd=2.0)
+                (0, 1, 0), -1.2, 1.8, 80.0, 15.0, kp=LEG_KP, kd=LEG_KD)
         b.joint(f"{side}_knee", "revolute", f"{side}_thigh", f"{side}_shank", (0, 0, -WH["thigh"]),
-                (0, 1, 0), -2.6, 0.1, 80.0, 15.0, kp=60.0, kd=2.0)
+                (0, 1, 0), -2.6, 0.1, 80.0, 15.0, kp=LEG_KP, kd=LEG_KD)
         b.joint(f"{side}_wheel", "continuous", f"{side}_shank", f"{side}_wheel", (0, s * WH["wheel_y"], -WH["shank"]),
                 (0, 1, 0), effort=40.0, velocity=40.0, kp=0.0, kd=1.0)
     b.link("torso", 8.0, [0.04, 0.0, 0.17], box_inertia(8.0, (0.20, 0.30, 0.38), (0.02, 0.03, -0.01)),
