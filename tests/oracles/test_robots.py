@@ -467,3 +467,16 @@ def test_fixture_wheel_contact_point_kinematics():
     acc = (point(eps) - 2 * point(0.0) + point(-eps)) / eps ** 2
     # with a = 0 along this path v is constant in the Lie-group sense, so this is the classical acceleration
     np.testing.assert_allclose(np.array(cs["jdot_v"])[0:3], acc, atol=1e-5)
+
+
+@params
+def test_scene_is_generated_from_urdf(name, tmp_path):
+    """scene.xml is exactly what robots/urdf_to_mjcf.py makes of robot.urdf (edit the generator, not the scene)."""
+    sys.path.insert(0, os.path.join(gen_fixtures.REPO, "robots"))
+    from urdf_to_mjcf import convert
+
+    r = robot(name)
+    out = tmp_path / "scene.xml"
+    convert(r.urdf, str(out), base_pos=(0.0, 0.0, r.cfg["standing"]["base_height"]),
+            key_joints=r.cfg["standing"]["joints"])
+    assert out.read_text() == open(r.scene).read(), "run .venv/bin/python robots/make_robots.py"
