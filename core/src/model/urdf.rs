@@ -61,6 +61,10 @@ impl<'a> Builder<'a> {
             }
             children.entry(j.parent.link.as_str()).or_default().push(j);
         }
+        // urdfdom (and so pinocchio) visits a link's child joints in name order.
+        for list in children.values_mut() {
+            list.sort_by(|a, b| a.name.cmp(&b.name));
+        }
         let roots: Vec<&str> = robot
             .links
             .iter()
