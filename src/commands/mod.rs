@@ -1,0 +1,3 @@
+//! One module per `stride` subcommand.
+
+pub mod robot;
