@@ -9,6 +9,9 @@ export PATH="$PWD/.venv/bin:$PATH"
 echo "== python environment"
 scripts/setup-python.sh
 
+echo "== build"
+cargo build --workspace --locked --release
+
 echo "== python tests (pinocchio/MuJoCo oracles, bridge)"
 python -m pytest -q tests/oracles $( [ -d bridges/mujoco/tests ] && echo bridges/mujoco/tests )
 
