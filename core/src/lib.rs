@@ -9,3 +9,5 @@ pub mod config;
 pub mod model;
 pub mod robot;
 pub mod spatial;
+pub mod wire;
+pub mod control;

@@ -151,6 +151,8 @@ pub struct Robot {
     pub urdf_path: PathBuf,
     pub scene_path: PathBuf,
     pub model: Model,
+    /// Frame of the base link (on the free-flyer).
+    pub base_frame: usize,
     pub imu_frame: usize,
     pub contacts: Vec<Contact>,
     /// Nominal standing configuration (nq).
@@ -244,6 +246,7 @@ impl Robot {
             dir,
             urdf_path,
             model,
+            base_frame: base,
             imu_frame,
             contacts,
             standing_q,

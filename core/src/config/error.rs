@@ -48,11 +48,22 @@ impl ConfigError {
 
     /// Locates `key` in the file's text (best effort) so cross-check errors
     /// also point at a line.
-    pub fn located(mut self, text: &str) -> Self {
+    pub fn located(self, text: &str) -> Self {
+        self.located_in(text, 0..text.len())
+    }
+
+    /// Like [`located`](Self::located), searching only the byte range `span`
+    /// (a table of the file); also adds a typo suggestion from the message.
+    pub fn located_in(mut self, text: &str, span: std::ops::Range<usize>) -> Self {
         if self.line == 0 {
-            if let Some(offset) = find_key(text, &self.key) {
-                (self.line, self.column) = line_column(text, offset);
+            let start = span.start.min(text.len());
+            let end = span.end.clamp(start, text.len());
+            if let Some(offset) = find_key(&text[start..end], &self.key) {
+                (self.line, self.column) = line_column(text, start + offset);
             }
+        }
+        if self.suggestion.is_none() {
+            self.suggestion = typo_suggestion(&self.message);
         }
         self
     }

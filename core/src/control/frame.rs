@@ -1,0 +1,120 @@
+//! [`ControlFrame`]: the typed data the stages of one tick hand each other.
+//! Every field is sized once for the robot, so filling it allocates nothing.
+//!
+//! planner → `plan`; swing → `swing`; balance → `forces`; kinematic WBC →
+//! `joints`; dynamic WBC (or a joint controller) → `command`.
+
+use crate::robot::Robot;
+use crate::wire::Command;
+use nalgebra::{DVector, Matrix3, Vector3};
+
+/// What the locomotion scenario is doing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Phase {
+    /// Double support, no stepping.
+    #[default]
+    Stand,
+    /// Stepping with zero velocity.
+    StepInPlace,
+    /// Walking at the commanded velocity.
+    Walk,
+}
+
+/// The plan for one contact this tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactPlan {
+    /// Whether the contact is planned to bear load now.
+    pub stance: bool,
+    /// Where the contact is (stance) or will land (swing), world frame.
+    pub target: Vector3<f64>,
+    /// Swing: time since lift-off and planned swing duration [s].
+    pub swing_elapsed: f64,
+    pub swing_duration: f64,
+}
+
+/// The planner's output.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    pub phase: Phase,
+    pub contacts: Vec<ContactPlan>,
+    /// Desired CoM position, velocity, acceleration (world).
+    pub com: Vector3<f64>,
+    pub com_velocity: Vector3<f64>,
+    pub com_acceleration: Vector3<f64>,
+    /// Desired base orientation and angular velocity (world).
+    pub base_rotation: Matrix3<f64>,
+    pub base_angular_velocity: Vector3<f64>,
+    /// Measured DCM ξ = c + ċ/ω₀ and the planner's DCM offset target (world, xy).
+    pub dcm: Vector3<f64>,
+    pub dcm_offset: Vector3<f64>,
+    /// Steps completed, and the current step's planned duration and elapsed time [s].
+    pub steps: u64,
+    pub step_duration: f64,
+    pub step_elapsed: f64,
+}
+
+/// A swing-foot reference (world frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingReference {
+    pub active: bool,
+    pub position: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+    pub acceleration: Vector3<f64>,
+}
+
+/// A desired contact force (world frame) from the balance stage.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactForce {
+    pub active: bool,
+    pub force: Vector3<f64>,
+}
+
+/// Desired generalised trajectory from the kinematic WBC: `q_d` (nq), `v_d`, `a_d` (nv).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointReference {
+    pub valid: bool,
+    pub q: DVector<f64>,
+    pub v: DVector<f64>,
+    pub a: DVector<f64>,
+}
+
+/// The data of one tick, stage outputs in data-flow order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControlFrame {
+    pub plan: Plan,
+    pub swing: Vec<SwingReference>,
+    pub forces: Vec<ContactForce>,
+    pub joints: JointReference,
+    /// The command to write (per actuated joint, in model order).
+    pub command: Command,
+}
+
+impl ControlFrame {
+    /// A frame sized for `robot`, at its standing posture.
+    pub fn new(robot: &Robot) -> Self {
+        let nc = robot.contacts.len();
+        let nv = robot.model.nv;
+        let nj = robot.model.n_actuated();
+        let idle = ContactPlan { stance: true, target: Vector3::zeros(), swing_elapsed: 0.0, swing_duration: 0.0 };
+        ControlFrame {
+            plan: Plan {
+                phase: Phase::Stand,
+                contacts: vec![idle; nc],
+                com: Vector3::zeros(),
+                com_velocity: Vector3::zeros(),
+                com_acceleration: Vector3::zeros(),
+                base_rotation: Matrix3::identity(),
+                base_angular_velocity: Vector3::zeros(),
+                dcm: Vector3::zeros(),
+                dcm_offset: Vector3::zeros(),
+                steps: 0,
+                step_duration: 0.0,
+                step_elapsed: 0.0,
+            },
+            swing: vec![SwingReference { active: false, position: Vector3::zeros(), velocity: Vector3::zeros(), acceleration: Vector3::zeros() }; nc],
+            forces: vec![ContactForce { active: false, force: Vector3::zeros() }; nc],
+            joints: JointReference { valid: false, q: robot.standing_q.clone(), v: DVector::zeros(nv), a: DVector::zeros(nv) },
+            command: Command::with_joints(nj),
+        }
+    }
+}

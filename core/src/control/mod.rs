@@ -1,0 +1,12 @@
+//! The controller's data flow, as plug-ins see it: what a tick reads
+//! ([`TickContext`], with the robot's dynamics computed once per tick in
+//! [`RobotDynamics`]), what the stages hand each other ([`ControlFrame`]), and
+//! the traits a plug-in implements ([`Stage`], [`Task`]).
+
+mod dynamics;
+mod frame;
+mod stage;
+
+pub use dynamics::RobotDynamics;
+pub use frame::{ContactPlan, ControlFrame, ContactForce, JointReference, Phase, Plan, SwingReference};
+pub use stage::{OperatorCommand, Params, Stage, StageError, StageKind, StagePlugin, Task, TaskOutput, TaskPlugin, TickContext};

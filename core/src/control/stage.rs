@@ -1,0 +1,184 @@
+//! The traits a plug-in author implements: a [`Stage`] of the tick (planner,
+//! swing, balance, kinematic WBC, dynamic WBC, or a whole joint controller)
+//! and a [`Task`] kind for task-priority stacks. Both follow a small
+//! lifecycle: created from TOML parameters (`create`), `start`, `process`
+//! every tick, `stop`.
+
+use super::{ControlFrame, Phase, RobotDynamics};
+use crate::config::ConfigError;
+use crate::robot::Robot;
+use crate::wire::State;
+use nalgebra::{DMatrix, DVector};
+use serde::de::DeserializeOwned;
+use std::ops::Range;
+use std::path::Path;
+
+/// Where a stage sits in the tick. Stages run in config order; the kind
+/// documents which part of the [`ControlFrame`] a stage writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+#[repr(u8)]
+pub enum StageKind {
+    /// Writes `plan`.
+    Planner,
+    /// Reads `plan`, writes `swing`.
+    Swing,
+    /// Reads `plan`, writes `forces`.
+    Balance,
+    /// Reads `plan`, `swing`, writes `joints`.
+    KinematicWbc,
+    /// Reads `joints`, `forces`, writes `command`.
+    DynamicWbc,
+    /// Writes `command` directly (e.g. joint PD).
+    JointController,
+}
+
+impl StageKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StageKind::Planner => "planner",
+            StageKind::Swing => "swing",
+            StageKind::Balance => "balance",
+            StageKind::KinematicWbc => "kinematic_wbc",
+            StageKind::DynamicWbc => "dynamic_wbc",
+            StageKind::JointController => "joint_controller",
+        }
+    }
+}
+
+/// What the operator asks for this tick (scenario and velocity commands).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct OperatorCommand {
+    pub phase: Phase,
+    /// Desired base velocity `[v_x, v_y, yaw rate]` (heading frame).
+    pub velocity: [f64; 3],
+}
+
+/// Everything a stage may read during one tick.
+pub struct TickContext<'a> {
+    pub tick: u64,
+    /// Time of the state [s] and the stage's own period [s].
+    pub time: f64,
+    pub dt: f64,
+    pub robot: &'a Robot,
+    /// The measured state (pinocchio convention), as received.
+    pub state: &'a State,
+    /// q and v as vectors, and the dynamics at them.
+    pub q: &'a DVector<f64>,
+    pub v: &'a DVector<f64>,
+    pub dynamics: &'a RobotDynamics,
+    pub operator: OperatorCommand,
+}
+
+/// A stage's failure. Creating one allocates; it ends the run's normal
+/// operation (the controller goes to safe mode), so that is acceptable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct StageError(pub String);
+
+impl StageError {
+    pub fn new(msg: impl Into<String>) -> Self {
+        StageError(msg.into())
+    }
+}
+
+/// A stage of the tick.
+pub trait Stage: Send {
+    /// Called once before the first tick.
+    fn start(&mut self, _robot: &Robot) -> Result<(), StageError> {
+        Ok(())
+    }
+    /// One tick: read `ctx` and the frame's earlier outputs, write this
+    /// stage's outputs. Must not allocate, block or log synchronously.
+    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError>;
+    /// Called once after the last tick.
+    fn stop(&mut self) {}
+    /// Counters for the run summary (e.g. `qp_failures`), read outside the tick.
+    fn counters(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+}
+
+/// A stage kind a plug-in exports: its name (as configs refer to it), its
+/// [`StageKind`] and how to build it from its TOML parameters.
+pub trait StagePlugin: Stage + Sized + 'static {
+    const NAME: &'static str;
+    const KIND: StageKind;
+    fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError>;
+}
+
+/// One task of a task-priority stack: a Jacobian, its drift, and the
+/// desired motion, `dim` rows each.
+#[derive(Clone, Debug)]
+pub struct TaskOutput {
+    /// `J` (dim × nv).
+    pub jacobian: DMatrix<f64>,
+    /// `J̇ v` (dim).
+    pub drift: DVector<f64>,
+    /// Position error `x_des − x` (dim; for orientations the log map).
+    pub error: DVector<f64>,
+    /// `ẋ_des` and `ẍ_des` (dim).
+    pub velocity: DVector<f64>,
+    pub acceleration: DVector<f64>,
+}
+
+impl TaskOutput {
+    pub fn new(dim: usize, nv: usize) -> Self {
+        TaskOutput {
+            jacobian: DMatrix::zeros(dim, nv),
+            drift: DVector::zeros(dim),
+            error: DVector::zeros(dim),
+            velocity: DVector::zeros(dim),
+            acceleration: DVector::zeros(dim),
+        }
+    }
+}
+
+/// A task kind (contact, frame position, body orientation, CoM, joint posture…).
+pub trait Task: Send {
+    /// Rows of this task (fixed after creation).
+    fn dim(&self) -> usize;
+    /// Whether the task applies this tick (e.g. a swing-foot task only while swinging).
+    fn active(&self, _ctx: &TickContext, _frame: &ControlFrame) -> bool {
+        true
+    }
+    /// Fills `out` (already sized `dim × nv`).
+    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError>;
+}
+
+/// A task kind a plug-in exports.
+pub trait TaskPlugin: Task + Sized + 'static {
+    const NAME: &'static str;
+    fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError>;
+}
+
+/// A plug-in's TOML parameters, with what it takes to report an error at the
+/// right file, line and key.
+pub struct Params<'a> {
+    pub table: &'a toml::Table,
+    /// The config file, its text, and the byte range of this table in it.
+    pub file: &'a Path,
+    pub text: &'a str,
+    pub span: Range<usize>,
+    /// Dotted key of this table (`stages[2].params`).
+    pub key: &'a str,
+}
+
+impl Params<'_> {
+    /// Deserialises the table into the plug-in's own parameter struct (which
+    /// should `#[serde(deny_unknown_fields)]`).
+    pub fn parse<T: DeserializeOwned>(&self) -> Result<T, ConfigError> {
+        let value = toml::Value::Table(self.table.clone());
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let sub = e.path().to_string();
+            let key = if sub == "." { self.key.to_string() } else { format!("{}.{sub}", self.key) };
+            let message = e.inner().message().trim().to_string();
+            self.error(&key, message)
+        })
+    }
+
+    /// An error about `key` (full dotted path) located in this table's text.
+    pub fn error(&self, key: &str, message: impl Into<String>) -> ConfigError {
+        ConfigError::at_key(self.file, key, message).located_in(self.text, self.span.clone())
+    }
+}
