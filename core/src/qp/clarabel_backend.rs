@@ -183,7 +183,6 @@ impl QpSolver for ClarabelSolver {
         self.duals.y_eq.fill(0.0);
         self.duals.z_ineq.fill(0.0);
         self.duals.z_bound.fill(0.0);
-        let zmax = sol.z.iter().skip(n_eq).fold(0.0_f64, |a, &z| a.max(z.abs()));
         let mut active = n_eq;
         for (k, &(c, sign)) in self.rows.iter().enumerate() {
             let z = sign * sol.z[k];
@@ -192,7 +191,7 @@ impl QpSolver for ClarabelSolver {
                 ConstraintRef::IneqLower(i) | ConstraintRef::IneqUpper(i) => self.duals.z_ineq[i] += z,
                 ConstraintRef::BoundLower(j) | ConstraintRef::BoundUpper(j) => self.duals.z_bound[j] += z,
             }
-            if k >= n_eq && sol.z[k] > 1e-7 * (1.0 + zmax) {
+            if k >= n_eq && sol.z[k] > sol.s[k] {
                 active += 1;
             }
         }

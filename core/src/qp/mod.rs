@@ -220,7 +220,7 @@ pub struct QpInfo {
     /// `½ xᵀ P x + qᵀ x` at the returned `x`.
     pub objective: f64,
     /// Number of active scalar constraints at the solution (equalities included).
-    /// Clarabel: constraints whose dual is above 1e-7·(1 + max dual), an estimate.
+    /// Clarabel: an estimate, the inequalities whose dual exceeds their slack.
     pub active_set_size: usize,
     /// Solved or almost solved.
     pub status: QpStatus,

@@ -7,8 +7,23 @@ use nalgebra::DVector;
 
 const TOL: f64 = 1e-6;
 
+/// Clarabel with tolerances tighter than its defaults (1e-8): an interior-point
+/// method leaves weakly active constraints about √tol inside, which would exceed
+/// the 1e-6 used here.
+fn tight_clarabel(n: usize, n_eq: usize, n_ineq: usize) -> ClarabelSolver {
+    let settings = clarabel::solver::DefaultSettings {
+        verbose: false,
+        tol_gap_abs: 1e-13,
+        tol_gap_rel: 1e-13,
+        tol_feas: 1e-11,
+        tol_ktratio: 1e-9,
+        ..Default::default()
+    };
+    ClarabelSolver::with_settings(n, n_eq, n_ineq, settings)
+}
+
 fn both(n: usize, n_eq: usize, n_ineq: usize) -> [Box<dyn QpSolver>; 2] {
-    [make_solver(QpBackend::Clarabel, n, n_eq, n_ineq), make_solver(QpBackend::ActiveSet, n, n_eq, n_ineq)]
+    [Box::new(tight_clarabel(n, n_eq, n_ineq)), make_solver(QpBackend::ActiveSet, n, n_eq, n_ineq)]
 }
 
 /// Solve with both backends, check x against `expected` and the KKT conditions.
@@ -176,7 +191,7 @@ fn not_positive_definite_and_dimension_errors() {
 #[test]
 fn random_problems_agree_and_satisfy_kkt() {
     for &(n, e, m) in &[(12, 0, 20), (30, 6, 40), (42, 18, 60)] {
-        let mut clarabel = ClarabelSolver::new(n, e, m);
+        let mut clarabel = tight_clarabel(n, e, m);
         let mut active = ActiveSetSolver::new(n, e, m);
         let mut active_cold = ActiveSetSolver::with_settings(
             n,
@@ -223,9 +238,15 @@ fn friction_cone_balance() {
     let mass = 18.6;
     let standing = [0.0, 0.0, mass * 9.81, 0.0, 0.0, 0.0];
     let pulling = [0.0, 0.0, -50.0, 0.0, 0.0, 0.0];
-    let sideways = [20.0, -10.0, mass * 9.81, 1.0, 2.0, 0.5];
-    for (w_des, fits) in [(standing, true), (pulling, false), (sideways, true)] {
-        let (qp, w) = friction_cone_problem(0.7, w_des, 400.0, 1e-6);
+    // a wrench some ρ ≥ 0 produces (with point feet at the same x, my = −0.68·fx is
+    // not free, so an arbitrary 6-vector would not be reachable)
+    let (_, w) = friction_cone_problem(0.7, [0.0; 6], 400.0, 1e-4);
+    let rho: [f64; 12] = std::array::from_fn(|i| 2.0 + 3.0 * ((i * 7) % 5) as f64);
+    let sideways: [f64; 6] = std::array::from_fn(|k| (0..12).map(|i| w[k][i] * rho[i]).sum());
+    // (wrench, normal force limit per contact, reachable?)
+    let cases = [(standing, 400.0, true), (pulling, 400.0, false), (sideways, 400.0, true), (standing, 80.0, false)];
+    for (w_des, f_max, fits) in cases {
+        let (qp, w) = friction_cone_problem(0.7, w_des, f_max, 1e-4);
         let (n, e, m) = qp.dims();
         let mut xs = Vec::new();
         for mut s in both(n, e, m) {
@@ -237,13 +258,18 @@ fn friction_cone_balance() {
             let fit: f64 = (0..6)
                 .map(|k| ((0..12).map(|i| w[k][i] * x[i]).sum::<f64>() - w_des[k]).abs())
                 .fold(0.0, f64::max);
+            if f_max < 90.0 {
+                // 91 N per foot needed: both force limits active, with positive duals
+                assert!(s.duals().z_ineq.iter().all(|&z| z > 1.0), "{}: {}", s.name(), s.duals().z_ineq);
+            }
             if fits {
-                assert!(fit < 1e-3, "{}: wrench residual {fit}", s.name());
+                // the ε‖ρ‖² regulariser biases the fit by O(ε‖ρ‖ / σ_min(W)²)
+                assert!(fit < 1e-2, "{}: wrench residual {fit} N", s.name());
             }
             xs.push(x);
         }
         assert!((&xs[0] - &xs[1]).amax() < 1e-5, "backends disagree: {} vs {}", xs[0], xs[1]);
-        if !fits {
+        if w_des == pulling {
             assert!(xs[1].amax() < 1e-12, "pulling needs ρ = 0, got {}", xs[1]);
         }
     }
