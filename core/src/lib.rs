@@ -1,13 +1,26 @@
 //! stride-core: the pieces every stride controller stands on.
 //!
-//! - [`model`], [`algorithms`]: floating-base rigid-body dynamics, shaped like
-//!   pinocchio (a constant `Model`, a scratch `Data`, algorithms as free functions).
+//! - [`model`], [`algorithms`], [`spatial`]: floating-base rigid-body dynamics,
+//!   shaped like pinocchio (a constant `Model`, a scratch `Data`, algorithms as
+//!   free functions).
 //! - [`robot`]: a robot definition (`robot.toml` + URDF + MuJoCo scene).
+//! - [`qp`]: one dense QP interface with a Clarabel reference backend and a
+//!   pure-Rust Goldfarb–Idnani active-set backend.
+//! - [`control`]: the data a tick reads and the stages hand each other, and
+//!   the traits plug-ins implement.
+//! - [`config`]: configuration files with located errors.
+//! - [`wire`]: the messages exchanged with bridges and monitors, and their
+//!   binary format.
 
 pub mod algorithms;
 pub mod config;
+pub mod control;
 pub mod model;
+pub mod qp;
 pub mod robot;
 pub mod spatial;
 pub mod wire;
-pub mod control;
+
+/// Re-exported so plug-ins use exactly stride-core's versions.
+pub use nalgebra;
+pub use toml;
