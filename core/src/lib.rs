@@ -8,6 +8,7 @@
 //!   pure-Rust Goldfarb–Idnani active-set backend.
 //! - [`control`]: the data a tick reads and the stages hand each other, and
 //!   the traits plug-ins implement.
+//! - [`plugin`]: the plug-in ABI, the export macro and the loader.
 //! - [`config`]: configuration files with located errors.
 //! - [`wire`]: the messages exchanged with bridges and monitors, and their
 //!   binary format.
@@ -16,6 +17,7 @@ pub mod algorithms;
 pub mod config;
 pub mod control;
 pub mod model;
+pub mod plugin;
 pub mod qp;
 pub mod robot;
 pub mod spatial;
