@@ -19,6 +19,20 @@ enum Command {
     /// Robot definitions.
     #[command(subcommand)]
     Robot(commands::robot::RobotCommand),
+    /// Validate configs without running them.
+    Check {
+        #[arg(required = true)]
+        configs: Vec<std::path::PathBuf>,
+        /// Override a key: KEY=VALUE (VALUE is a TOML value). Repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+    },
+    /// List the plug-ins found (config dirs, STRIDE_PLUGIN_PATH, the stride binary's directory).
+    Plugins {
+        /// Extra directories to search first.
+        #[arg(long = "path")]
+        paths: Vec<std::path::PathBuf>,
+    },
 }
 
 /// What a command failed with, and so the exit status.
@@ -34,6 +48,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Robot(cmd) => commands::robot::run(cmd),
+        Command::Check { configs, overrides } => commands::check::run(&configs, &overrides),
+        Command::Plugins { paths } => commands::plugins::run(&paths),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -20,6 +20,7 @@ pub mod model;
 pub mod plugin;
 pub mod qp;
 pub mod robot;
+pub mod scheduler;
 pub mod spatial;
 pub mod wire;
 

@@ -1,3 +1,5 @@
 //! One module per `stride` subcommand.
 
+pub mod check;
+pub mod plugins;
 pub mod robot;

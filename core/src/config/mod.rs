@@ -2,5 +2,9 @@
 //! keys, with errors that name the file, line, column and key.
 
 mod error;
+mod load;
+pub mod run;
 
 pub use error::{ConfigError, load_toml_file, parse_toml_str};
+pub use load::{LoadedConfig, apply_override, load_run_config};
+pub use run::RunConfig;

@@ -1,7 +1,10 @@
 //! The robot's dynamics at the measured state, computed once per tick before
 //! the stages run, so that no stage recomputes them.
 
-use crate::algorithms::{ReferenceFrame, center_of_mass, crba, forward_kinematics, frame_jacobian, jacobian_center_of_mass, nonlinear_effects};
+use crate::algorithms::{
+    ReferenceFrame, center_of_mass, crba, forward_kinematics, frame_jacobian, generalized_gravity, jacobian_center_of_mass,
+    nonlinear_effects,
+};
 use crate::model::Data;
 use crate::robot::{ContactPoint, Robot};
 use crate::spatial::Motion;
@@ -35,7 +38,7 @@ impl RobotDynamics {
         }
     }
 
-    /// Updates everything at (q, v): M (`data.mass_matrix`), h (`data.nle`),
+    /// Updates everything at (q, v): M (`data.mass_matrix`), h (`data.nle`), g (`data.gravity_torque`),
     /// CoM, its velocity and Jacobian, contact Jacobians and drifts, and FK
     /// at (q, v, 0) last so that `data.ov`/`data.oa` hold velocities and drifts.
     pub fn update(&mut self, robot: &Robot, q: &DVector<f64>, v: &DVector<f64>) {
@@ -43,6 +46,7 @@ impl RobotDynamics {
         let d = &mut self.data;
         crba(model, d, q);
         nonlinear_effects(model, d, q, v);
+        generalized_gravity(model, d, q);
         jacobian_center_of_mass(model, d, q);
         center_of_mass(model, d, q, Some(v));
         forward_kinematics(model, d, q, Some(v), Some(&self.zero));

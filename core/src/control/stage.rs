@@ -10,6 +10,7 @@ use crate::robot::Robot;
 use crate::wire::State;
 use nalgebra::{DMatrix, DVector};
 use serde::de::DeserializeOwned;
+use std::cell::RefCell;
 use std::ops::Range;
 use std::path::Path;
 
@@ -153,7 +154,7 @@ pub trait TaskPlugin: Task + Sized + 'static {
 }
 
 /// A plug-in's TOML parameters, with what it takes to report an error at the
-/// right file, line and key.
+/// right file, line and key, and (for a stage with a task stack) its tasks.
 pub struct Params<'a> {
     pub table: &'a toml::Table,
     /// The config file, its text, and the byte range of this table in it.
@@ -162,9 +163,26 @@ pub struct Params<'a> {
     pub span: Range<usize>,
     /// Dotted key of this table (`stages[2].params`).
     pub key: &'a str,
+    tasks: RefCell<Vec<Box<dyn Task>>>,
 }
 
-impl Params<'_> {
+impl<'a> Params<'a> {
+    pub fn new(table: &'a toml::Table, file: &'a Path, text: &'a str, span: Range<usize>, key: &'a str) -> Self {
+        Params { table, file, text, span, key, tasks: RefCell::new(Vec::new()) }
+    }
+
+    /// The same, with the stage's task-priority stack (highest priority first).
+    pub fn with_tasks(mut self, tasks: Vec<Box<dyn Task>>) -> Self {
+        self.tasks = RefCell::new(tasks);
+        self
+    }
+
+    /// Takes the stage's task stack, built by the framework from the config's
+    /// `[[stages.tasks]]` (each task from whichever plug-in exports its kind).
+    pub fn take_tasks(&self) -> Vec<Box<dyn Task>> {
+        std::mem::take(&mut *self.tasks.borrow_mut())
+    }
+
     /// Deserialises the table into the plug-in's own parameter struct (which
     /// should `#[serde(deny_unknown_fields)]`).
     pub fn parse<T: DeserializeOwned>(&self) -> Result<T, ConfigError> {

@@ -1,0 +1,107 @@
+//! Loading a runnable config: the file, `--set KEY=VALUE` overrides, the
+//! typed [`RunConfig`], and the effective text that is saved with a run.
+
+use super::error::{ConfigError, parse_toml_str};
+use super::run::RunConfig;
+use std::path::{Path, PathBuf};
+
+/// A config as it will run.
+#[derive(Debug, Clone)]
+pub struct LoadedConfig {
+    pub path: PathBuf,
+    /// The effective TOML (the file itself when there are no overrides).
+    pub text: String,
+    pub config: RunConfig,
+}
+
+/// Reads `path`, applies `overrides` (`KEY=VALUE`, VALUE a TOML value,
+/// KEY dotted with `[index]` for arrays: `stages[2].params.kp=[1, 2]`) and
+/// deserialises the result.
+pub fn load_run_config(path: &Path, overrides: &[String]) -> Result<LoadedConfig, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::at_key(path, "", format!("cannot read: {e}")))?;
+    let text = if overrides.is_empty() {
+        text
+    } else {
+        let mut table: toml::Table = parse_toml_str(&text, path)?;
+        for o in overrides {
+            apply_override(&mut table, o).map_err(|m| ConfigError::at_key(Path::new("--set"), o.split('=').next().unwrap_or(""), m))?;
+        }
+        format!("# effective config: {} with --set {}\n{}", path.display(), overrides.join(" --set "), toml::to_string(&table).map_err(|e| ConfigError::at_key(path, "", e.to_string()))?)
+    };
+    let config = parse_toml_str(&text, path)?;
+    Ok(LoadedConfig { path: path.to_path_buf(), text, config })
+}
+
+/// One segment of a dotted key: a name and an optional array index.
+fn segments(key: &str) -> Result<Vec<(String, Option<usize>)>, String> {
+    key.split('.')
+        .map(|seg| {
+            let (name, index) = match seg.split_once('[') {
+                Some((n, rest)) => {
+                    let idx = rest.strip_suffix(']').and_then(|i| i.parse().ok()).ok_or_else(|| format!("bad index in `{seg}`"))?;
+                    (n, Some(idx))
+                }
+                None => (seg, None),
+            };
+            if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
+                return Err(format!("`{seg}` is not a key"));
+            }
+            Ok((name.to_string(), index))
+        })
+        .collect()
+}
+
+/// Sets `KEY=VALUE` in `table`, creating intermediate tables.
+pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
+    let (key, value) = assignment.split_once('=').ok_or("expected KEY=VALUE")?;
+    let value: toml::Value = {
+        let doc: toml::Table = format!("v = {}", value.trim()).parse().map_err(|e: toml::de::Error| format!("VALUE is not a TOML value: {}", e.message()))?;
+        doc["v"].clone()
+    };
+    let segs = segments(key.trim())?;
+    let mut cur = table;
+    for (i, (name, index)) in segs.iter().enumerate() {
+        let last = i + 1 == segs.len();
+        match index {
+            None if last => {
+                cur.insert(name.clone(), value);
+                return Ok(());
+            }
+            None => {
+                let entry = cur.entry(name.clone()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                cur = entry.as_table_mut().ok_or_else(|| format!("`{name}` is not a table"))?;
+            }
+            Some(idx) => {
+                let array = cur.get_mut(name).and_then(|v| v.as_array_mut()).ok_or_else(|| format!("`{name}` is not an array"))?;
+                let len = array.len();
+                let item = array.get_mut(*idx).ok_or_else(|| format!("`{name}` has {len} entries, no [{idx}]"))?;
+                if last {
+                    *item = value;
+                    return Ok(());
+                }
+                cur = item.as_table_mut().ok_or_else(|| format!("`{name}[{idx}]` is not a table"))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overrides_set_nested_keys_arrays_and_inline_tables() {
+        let mut t: toml::Table = "a = 1\n[b]\nc = 2\n[[s]]\nk = 1\n[[s]]\nk = 2\n".parse().unwrap();
+        apply_override(&mut t, "b.c=3.5").unwrap();
+        apply_override(&mut t, "s[1].k = [1, 2]").unwrap();
+        apply_override(&mut t, "new.deep = { x = 1 }").unwrap();
+        assert_eq!(t["b"]["c"].as_float(), Some(3.5));
+        assert_eq!(t["s"][1]["k"].as_array().unwrap().len(), 2);
+        assert_eq!(t["new"]["deep"]["x"].as_integer(), Some(1));
+        assert!(apply_override(&mut t, "s[5].k=1").unwrap_err().contains("no [5]"));
+        assert!(apply_override(&mut t, "a.b=1").unwrap_err().contains("not a table"));
+        assert!(apply_override(&mut t, "b.c=[1,").unwrap_err().contains("not a TOML value"));
+        assert!(apply_override(&mut t, "novalue").is_err());
+    }
+}

@@ -1,0 +1,322 @@
+//! The schema of a runnable config (`configs/*.toml`): the robot, the control
+//! rate, the bridge and its zenoh endpoints, the scenario, and the stages
+//! with their plug-ins, parameters and task-priority stacks.
+//!
+//! Every table rejects unknown keys. `docs/config.md` documents every key;
+//! a test checks the document against [`SCHEMA`] so the two cannot drift.
+
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use toml::Spanned;
+
+/// A whole runnable config.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// A folder under `robots/` (or a path to a robot folder).
+    pub robot: String,
+    /// Control rate [Hz].
+    pub rate_hz: f64,
+    /// Run length [s] (`stride run --duration` overrides).
+    #[serde(default = "default_duration")]
+    pub duration_s: f64,
+    #[serde(default)]
+    pub bridge: BridgeConfig,
+    #[serde(default)]
+    pub transport: TransportConfig,
+    #[serde(default)]
+    pub scenario: ScenarioConfig,
+    #[serde(default)]
+    pub plugins: PluginsConfig,
+    #[serde(default)]
+    pub telemetry: TelemetryConfig,
+    #[serde(default)]
+    pub safety: SafetyConfig,
+    /// The tick's stages, in order.
+    pub stages: Vec<Spanned<StageConfig>>,
+}
+
+fn default_duration() -> f64 {
+    10.0
+}
+
+/// `[bridge]`: the simulator or hardware on the other end of zenoh.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BridgeConfig {
+    /// "mujoco": `stride run` starts the MuJoCo bridge itself; "external": a
+    /// bridge started separately (hardware, or a simulator on another host).
+    #[serde(default = "default_bridge_kind")]
+    pub kind: BridgeKind,
+    /// "lockstep" (the simulator steps when the command arrives: deterministic)
+    /// or "realtime" (wall clock). `stride run --realtime` overrides.
+    #[serde(default)]
+    pub mode: BridgeMode,
+    /// Weld the base to the world at the initial pose (joint-control tests).
+    #[serde(default)]
+    pub fixed_base: bool,
+    /// Initial base height [m]; default: the robot's standing height.
+    pub initial_height: Option<f64>,
+    /// No state within this time → the controller stops (safe mode). The
+    /// bridge applies damping after the same time without a command.
+    #[serde(default = "default_watchdog")]
+    pub watchdog_ms: f64,
+    /// Robot instance id in the key space (default: the robot's name).
+    pub id: Option<String>,
+    /// Python interpreter for the MuJoCo bridge (default: `.venv/bin/python`, else `python3`).
+    pub python: Option<PathBuf>,
+}
+
+impl Default for BridgeConfig {
+    fn default() -> Self {
+        BridgeConfig {
+            kind: default_bridge_kind(),
+            mode: BridgeMode::default(),
+            fixed_base: false,
+            initial_height: None,
+            watchdog_ms: default_watchdog(),
+            id: None,
+            python: None,
+        }
+    }
+}
+
+fn default_bridge_kind() -> BridgeKind {
+    BridgeKind::Mujoco
+}
+
+fn default_watchdog() -> f64 {
+    50.0
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum BridgeKind {
+    Mujoco,
+    External,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BridgeMode {
+    #[default]
+    Lockstep,
+    Realtime,
+}
+
+/// `[transport]`: the zenoh session. Peer mode on loopback by default,
+/// multicast scouting off: nothing listens beyond 127.0.0.1 unless listed.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TransportConfig {
+    /// "peer" or "client" (of a zenoh router listed in `connect`).
+    #[serde(default)]
+    pub mode: SessionMode,
+    /// Endpoints to listen on (peer mode).
+    #[serde(default = "default_listen")]
+    pub listen: Vec<String>,
+    /// Endpoints to connect to (a bridge on another host, a router).
+    #[serde(default)]
+    pub connect: Vec<String>,
+    #[serde(default)]
+    pub multicast_scouting: bool,
+    /// First key segment: keys are `<key_prefix>/<id>/…`.
+    #[serde(default = "default_prefix")]
+    pub key_prefix: String,
+}
+
+impl Default for TransportConfig {
+    fn default() -> Self {
+        TransportConfig { mode: SessionMode::Peer, listen: default_listen(), connect: Vec::new(), multicast_scouting: false, key_prefix: default_prefix() }
+    }
+}
+
+fn default_listen() -> Vec<String> {
+    vec!["tcp/127.0.0.1:7447".into()]
+}
+
+fn default_prefix() -> String {
+    "stride".into()
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SessionMode {
+    #[default]
+    Peer,
+    Client,
+}
+
+/// `[scenario]`: what the robot is asked to do over time.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioConfig {
+    /// Double support until this time [s].
+    #[serde(default)]
+    pub stand_until_s: f64,
+    /// Stepping in place until this time [s]; walking afterwards.
+    #[serde(default)]
+    pub step_in_place_until_s: f64,
+    #[serde(default)]
+    pub walk: WalkConfig,
+    /// Scripted perturbations, applied by the bridge.
+    #[serde(default)]
+    pub push: Vec<PushConfig>,
+}
+
+/// `[scenario.walk]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct WalkConfig {
+    /// `[v_x, v_y, yaw_rate]` [m/s, m/s, rad/s] while walking.
+    #[serde(default)]
+    pub velocity: [f64; 3],
+    /// Velocity changes: from `at_s` on, `velocity`.
+    #[serde(default)]
+    pub changes: Vec<VelocityChange>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct VelocityChange {
+    pub at_s: f64,
+    pub velocity: [f64; 3],
+}
+
+/// `[[scenario.push]]`: a force on a body for a while.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PushConfig {
+    pub at_s: f64,
+    /// World-frame force [N].
+    pub force_n: [f64; 3],
+    pub duration_s: f64,
+    /// Body name in the scene (default: the base link).
+    pub body: Option<String>,
+}
+
+/// `[plugins]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PluginsConfig {
+    /// Extra directories searched first (relative to the working directory).
+    #[serde(default)]
+    pub paths: Vec<PathBuf>,
+}
+
+/// `[telemetry]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TelemetryConfig {
+    /// Rate of telemetry published over zenoh [Hz] (the log is at the control rate).
+    #[serde(default = "default_publish_hz")]
+    pub publish_hz: f64,
+}
+
+impl Default for TelemetryConfig {
+    fn default() -> Self {
+        TelemetryConfig { publish_hz: default_publish_hz() }
+    }
+}
+
+fn default_publish_hz() -> f64 {
+    50.0
+}
+
+/// `[safety]`: when a run counts as failed.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyConfig {
+    /// The robot has fallen when the base is lower than this [m] …
+    #[serde(default = "default_min_height")]
+    pub min_base_height: f64,
+    /// … or tilted more than this [rad].
+    #[serde(default = "default_max_tilt")]
+    pub max_tilt: f64,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        SafetyConfig { min_base_height: default_min_height(), max_tilt: default_max_tilt() }
+    }
+}
+
+fn default_min_height() -> f64 {
+    0.3
+}
+
+fn default_max_tilt() -> f64 {
+    1.0
+}
+
+/// `[[stages]]`: one stage of the tick.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StageConfig {
+    /// What the stage is: planner, swing, balance, kinematic_wbc, dynamic_wbc, joint_controller.
+    pub stage: crate::control::StageKind,
+    /// The plug-in providing it (a stage name exported by a plug-in library).
+    pub plugin: String,
+    /// Rate [Hz]; must divide the control rate (default: the control rate).
+    pub rate_hz: Option<f64>,
+    /// The plug-in's own parameters.
+    #[serde(default)]
+    pub params: toml::Table,
+    /// A task-priority stack, highest priority first: each entry names its
+    /// task `kind` (a task plug-in) and that task's parameters.
+    #[serde(default)]
+    pub tasks: Vec<toml::Table>,
+}
+
+/// One documented key: dotted path, type, default, meaning. `docs/config.md`
+/// lists exactly these (checked by a test).
+pub struct SchemaKey {
+    pub key: &'static str,
+    pub ty: &'static str,
+    pub default: &'static str,
+    pub meaning: &'static str,
+}
+
+const fn key(key: &'static str, ty: &'static str, default: &'static str, meaning: &'static str) -> SchemaKey {
+    SchemaKey { key, ty, default, meaning }
+}
+
+/// Every key of a runnable config.
+pub const SCHEMA: &[SchemaKey] = &[
+    key("robot", "string", "required", "robot folder under robots/ (or a path to one)"),
+    key("rate_hz", "float", "required", "control rate [Hz]"),
+    key("duration_s", "float", "10.0", "run length [s]; `stride run --duration` overrides"),
+    key("bridge.kind", "\"mujoco\" | \"external\"", "\"mujoco\"", "mujoco: stride run starts the MuJoCo bridge; external: a bridge started separately"),
+    key("bridge.mode", "\"lockstep\" | \"realtime\"", "\"lockstep\"", "lockstep: the simulator steps when the command arrives (deterministic); realtime: wall clock"),
+    key("bridge.fixed_base", "bool", "false", "weld the base to the world at the initial pose"),
+    key("bridge.initial_height", "float", "standing height", "initial base height [m]"),
+    key("bridge.watchdog_ms", "float", "50.0", "no state within this time stops the controller; no command within it makes the bridge damp the joints"),
+    key("bridge.id", "string", "robot name", "robot instance id in the zenoh key space"),
+    key("bridge.python", "path", ".venv/bin/python", "Python interpreter for the MuJoCo bridge"),
+    key("transport.mode", "\"peer\" | \"client\"", "\"peer\"", "zenoh session mode"),
+    key("transport.listen", "array of strings", "[\"tcp/127.0.0.1:7447\"]", "zenoh endpoints to listen on (loopback only by default)"),
+    key("transport.connect", "array of strings", "[]", "zenoh endpoints to connect to (remote bridge, router)"),
+    key("transport.multicast_scouting", "bool", "false", "UDP multicast scouting"),
+    key("transport.key_prefix", "string", "\"stride\"", "first key segment: keys are <key_prefix>/<id>/..."),
+    key("scenario.stand_until_s", "float", "0.0", "double support until this time [s]"),
+    key("scenario.step_in_place_until_s", "float", "0.0", "stepping in place until this time [s], then walking"),
+    key("scenario.walk.velocity", "[vx, vy, yaw_rate]", "[0, 0, 0]", "commanded velocity while walking [m/s, m/s, rad/s]"),
+    key("scenario.walk.changes", "array of tables", "[]", "velocity changes: { at_s, velocity = [vx, vy, yaw_rate] }"),
+    key("scenario.walk.changes[].at_s", "float", "required", "time of the change [s]"),
+    key("scenario.walk.changes[].velocity", "[vx, vy, yaw_rate]", "required", "velocity from then on"),
+    key("scenario.push", "array of tables", "[]", "scripted pushes applied by the bridge"),
+    key("scenario.push[].at_s", "float", "required", "start of the push [s]"),
+    key("scenario.push[].force_n", "[x, y, z]", "required", "world-frame force [N]"),
+    key("scenario.push[].duration_s", "float", "required", "how long the force acts [s]"),
+    key("scenario.push[].body", "string", "base link", "body the force acts on (its centre of mass)"),
+    key("plugins.paths", "array of paths", "[]", "extra plug-in directories, searched before STRIDE_PLUGIN_PATH and the stride binary's directory"),
+    key("telemetry.publish_hz", "float", "50.0", "rate of telemetry published over zenoh [Hz]"),
+    key("safety.min_base_height", "float", "0.3", "the robot has fallen below this base height [m]"),
+    key("safety.max_tilt", "float", "1.0", "the robot has fallen beyond this base tilt [rad]"),
+    key("stages", "array of tables", "required", "the tick's stages, in order"),
+    key("stages[].stage", "\"planner\" | \"swing\" | \"balance\" | \"kinematic_wbc\" | \"dynamic_wbc\" | \"joint_controller\"", "required", "what the stage is"),
+    key("stages[].plugin", "string", "required", "the plug-in stage providing it"),
+    key("stages[].rate_hz", "float", "rate_hz", "stage rate; must divide the control rate"),
+    key("stages[].params", "table", "{}", "the plug-in's parameters (see the plug-in's documentation)"),
+    key("stages[].tasks", "array of tables", "[]", "task-priority stack, highest priority first: { kind = task plug-in, ...its parameters }"),
+];

@@ -1,0 +1,112 @@
+//! Building a [`Controller`] from a loaded config: the robot, the plug-ins
+//! (found by [`PluginLoader`]), each stage and its task stack, with every
+//! cross-check done here, before anything runs.
+
+use super::{Controller, StageSlot, timing::LatencyHistogram};
+use crate::config::{ConfigError, LoadedConfig};
+use crate::control::Params;
+use crate::plugin::{GuardedStage, GuardedTask, PluginError, PluginLoader};
+use crate::robot::{Robot, RobotError};
+use std::path::{Path, PathBuf};
+
+/// Why a config cannot become a controller (all are bad input).
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Robot(#[from] RobotError),
+    #[error("{path}: {error}")]
+    Plugin { path: PathBuf, error: PluginError },
+}
+
+/// The robot folder a config names: a path, or a name under `robots/` (of
+/// the working directory, or beside the config's folder).
+pub fn robot_dir(config: &LoadedConfig) -> PathBuf {
+    let name = &config.config.robot;
+    let direct = PathBuf::from(name);
+    if name.contains('/') || direct.join("robot.toml").is_file() {
+        return direct;
+    }
+    let local = Path::new("robots").join(name);
+    if local.join("robot.toml").is_file() {
+        return local;
+    }
+    config.path.parent().and_then(Path::parent).map(|p| p.join("robots").join(name)).unwrap_or(local)
+}
+
+/// Loads the robot, finds the plug-ins and creates every stage and task.
+pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoader), BuildError> {
+    let cfg = &loaded.config;
+    let file = loaded.path.as_path();
+    let text = loaded.text.as_str();
+    let err = |key: &str, msg: String| ConfigError::at_key(file, key, msg).located(text);
+    if !(cfg.rate_hz.is_finite() && cfg.rate_hz > 0.0) {
+        return Err(err("rate_hz", format!("expected a positive rate, got {}", cfg.rate_hz)).into());
+    }
+    let robot = Robot::load(&robot_dir(loaded)).map_err(|e| match e {
+        RobotError::NotFound(_) => BuildError::Config(err("robot", format!("unknown robot '{}': no robots/{0}/robot.toml", cfg.robot))),
+        other => BuildError::Robot(other),
+    })?;
+    let loader = PluginLoader::discover(&cfg.plugins.paths);
+    let plugin_err = |error| BuildError::Plugin { path: file.to_path_buf(), error };
+    if cfg.stages.is_empty() {
+        return Err(err("stages", "a controller needs at least one stage".into()).into());
+    }
+
+    let mut slots = Vec::with_capacity(cfg.stages.len());
+    for (i, spanned) in cfg.stages.iter().enumerate() {
+        let span = spanned.span();
+        let stage = spanned.get_ref();
+        let key = format!("stages[{i}]");
+        let here = |k: &str, msg: String| ConfigError::at_key(file, format!("{key}.{k}"), msg).located_in(text, span.clone());
+        let (_, entry) = loader.stage(&stage.plugin).map_err(|e| match e {
+            PluginError::Unknown { .. } => BuildError::Config(here("plugin", e.to_string())),
+            other => plugin_err(other),
+        })?;
+        if entry.kind != stage.stage {
+            return Err(here("stage", format!("plug-in '{}' is a {} stage, not {}", stage.plugin, entry.kind.as_str(), stage.stage.as_str())).into());
+        }
+        let rate = stage.rate_hz.unwrap_or(cfg.rate_hz);
+        let divider = (cfg.rate_hz / rate).round();
+        if !(rate > 0.0) || divider < 1.0 || (divider * rate - cfg.rate_hz).abs() > 1e-9 * cfg.rate_hz {
+            return Err(here("rate_hz", format!("{rate} Hz does not divide the control rate {} Hz evenly", cfg.rate_hz)).into());
+        }
+        let mut tasks = Vec::with_capacity(stage.tasks.len());
+        for (j, task) in stage.tasks.iter().enumerate() {
+            let task_key = format!("{key}.tasks[{j}]");
+            let kind = task.get("kind").and_then(|k| k.as_str()).ok_or_else(|| {
+                ConfigError::at_key(file, format!("{task_key}.kind"), "every task needs `kind = \"<task plug-in>\"`").located_in(text, span.clone())
+            })?;
+            let (_, task_entry) = loader.task(kind).map_err(|e| match e {
+                PluginError::Unknown { .. } => BuildError::Config(ConfigError::at_key(file, format!("{task_key}.kind"), e.to_string()).located_in(text, span.clone())),
+                other => plugin_err(other),
+            })?;
+            let mut table = task.clone();
+            table.remove("kind");
+            let name = table.get("name").and_then(|n| n.as_str()).unwrap_or(kind).to_string();
+            let params = Params::new(&table, file, text, span.clone(), &task_key);
+            let created = guarded_create(file, &task_key, || (task_entry.create)(&params, &robot)).map_err(|e| e.located_in(text, span.clone()))?;
+            tasks.push(Box::new(GuardedTask::new(format!("{}/{name}", stage.plugin), created)) as Box<dyn crate::control::Task>);
+        }
+        let params_key = format!("{key}.params");
+        let params = Params::new(&stage.params, file, text, span.clone(), &params_key).with_tasks(tasks);
+        let created = guarded_create(file, &params_key, || (entry.create)(&params, &robot)).map_err(|e| e.located_in(text, span.clone()))?;
+        slots.push(StageSlot {
+            name: stage.stage.as_str().to_string(),
+            plugin: stage.plugin.clone(),
+            kind: stage.stage,
+            divider: divider as u64,
+            stage: GuardedStage::new(stage.plugin.clone(), created),
+            timing: LatencyHistogram::new(),
+        });
+    }
+    Ok((Controller::new(robot, slots, cfg.rate_hz), loader))
+}
+
+/// Calls a plug-in factory behind the panic boundary.
+fn guarded_create<T>(file: &Path, key: &str, f: impl FnOnce() -> Result<T, ConfigError>) -> Result<T, ConfigError> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| {
+        Err(ConfigError::at_key(file, key, format!("panicked while reading its parameters: {}", crate::plugin::panic_message(&*p))))
+    })
+}

@@ -1,0 +1,100 @@
+//! Telemetry leaves the tick through a queue of preallocated samples: the
+//! tick takes an empty sample, fills it, and hands it over without blocking
+//! or allocating; a consumer thread (log writer, zenoh publisher) gives it back.
+//! When the consumer falls behind, samples are dropped and counted.
+
+use crate::control::Phase;
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+
+/// One tick's telemetry.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TelemetrySample {
+    pub tick: u64,
+    pub time: f64,
+    /// Whole-tick latency and per-stage latencies [ns] (`dynamics` first, then stages in order).
+    pub tick_ns: u64,
+    pub stage_ns: Vec<u64>,
+    pub safe_mode: bool,
+    pub q: Vec<f64>,
+    pub v: Vec<f64>,
+    /// The command's feed-forward torques.
+    pub tau: Vec<f64>,
+    pub phase: Phase,
+    pub velocity_command: [f64; 3],
+    pub com: [f64; 3],
+    pub com_velocity: [f64; 3],
+    pub dcm: [f64; 3],
+    pub steps: u64,
+    pub step_duration: f64,
+    /// Per contact: planned stance, target, desired force.
+    pub stance: Vec<bool>,
+    pub contact_target: Vec<[f64; 3]>,
+    pub contact_force: Vec<[f64; 3]>,
+    pub contact_position: Vec<[f64; 3]>,
+}
+
+impl TelemetrySample {
+    pub fn sized(nq: usize, nv: usize, nj: usize, nc: usize, nstages: usize) -> Self {
+        TelemetrySample {
+            stage_ns: vec![0; nstages],
+            q: vec![0.0; nq],
+            v: vec![0.0; nv],
+            tau: vec![0.0; nj],
+            stance: vec![false; nc],
+            contact_target: vec![[0.0; 3]; nc],
+            contact_force: vec![[0.0; 3]; nc],
+            contact_position: vec![[0.0; 3]; nc],
+            ..Default::default()
+        }
+    }
+}
+
+/// The tick's end of the queue.
+pub struct TelemetryQueue {
+    free: Receiver<Box<TelemetrySample>>,
+    filled: SyncSender<Box<TelemetrySample>>,
+    pub dropped: u64,
+}
+
+/// The consumer's end: receive filled samples, give them back with [`TelemetrySink::recycle`].
+pub struct TelemetrySink {
+    filled: Receiver<Box<TelemetrySample>>,
+    free: SyncSender<Box<TelemetrySample>>,
+}
+
+/// A queue of `capacity` samples shaped like `template`.
+pub fn telemetry_queue(capacity: usize, template: &TelemetrySample) -> (TelemetryQueue, TelemetrySink) {
+    let (free_tx, free_rx) = sync_channel(capacity);
+    let (filled_tx, filled_rx) = sync_channel(capacity);
+    for _ in 0..capacity {
+        free_tx.send(Box::new(template.clone())).expect("queue has room");
+    }
+    (TelemetryQueue { free: free_rx, filled: filled_tx, dropped: 0 }, TelemetrySink { filled: filled_rx, free: free_tx })
+}
+
+impl TelemetryQueue {
+    /// Fills a free sample with `fill` and queues it; never blocks.
+    pub fn push(&mut self, fill: impl FnOnce(&mut TelemetrySample)) {
+        match self.free.try_recv() {
+            Ok(mut sample) => {
+                fill(&mut sample);
+                if self.filled.try_send(sample).is_err() {
+                    self.dropped += 1;
+                }
+            }
+            Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => self.dropped += 1,
+        }
+    }
+}
+
+impl TelemetrySink {
+    /// The next sample, waiting at most `timeout`; `None` on timeout or when the tick side is gone.
+    pub fn recv_timeout(&self, timeout: std::time::Duration) -> Result<Box<TelemetrySample>, std::sync::mpsc::RecvTimeoutError> {
+        self.filled.recv_timeout(timeout)
+    }
+
+    /// Returns a sample to the pool.
+    pub fn recycle(&self, sample: Box<TelemetrySample>) {
+        let _ = self.free.try_send(sample);
+    }
+}
