@@ -1,0 +1,350 @@
+"""The zenoh side of the bridge: key space, session, lockstep and realtime loops."""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import zenoh
+
+from . import wire
+from .sim import Sim
+
+DEFAULT_CONNECT = ["tcp/127.0.0.1:7447"]
+
+
+def zenoh_config(connect: list[str], listen: list[str], mode: str = "peer", multicast: bool = False) -> zenoh.Config:
+    """Same settings as the Rust `TransportConfig`: explicit endpoints only,
+    no multicast scouting, no admin space, quick connection retries."""
+    c = zenoh.Config()
+    c.insert_json5("mode", json.dumps(mode))
+    c.insert_json5("listen/endpoints", json.dumps(listen if mode == "peer" else []))
+    c.insert_json5("connect/endpoints", json.dumps(connect))
+    c.insert_json5("scouting/multicast/enabled", json.dumps(multicast))
+    c.insert_json5("adminspace/enabled", "false")
+    c.insert_json5("connect/retry", '{"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}')
+    return c
+
+
+class Keys:
+    def __init__(self, robot_id: str, prefix: str = "stride"):
+        self.root = f"{prefix}/{robot_id}"
+
+    def __getattr__(self, name: str) -> str:
+        return f"{self.root}/{name.replace('__', '/')}"
+
+
+@dataclass
+class Counters:
+    ticks: int = 0
+    commands: int = 0
+    rejected: int = 0
+    stale: int = 0
+    late: int = 0
+    missed: int = 0
+    damping_ticks: int = 0
+    watchdog_trips: int = 0
+    overruns: int = 0
+    reject_codes: dict = field(default_factory=dict)
+
+
+class Bridge:
+    def __init__(
+        self,
+        sim: Sim,
+        robot_id: str | None = None,
+        connect: list[str] | None = None,
+        listen: list[str] | None = None,
+        mode: str = "lockstep",
+        watchdog_ms: float = 50.0,
+        duration: float | None = None,
+        lockstep_timeout_ms: float = 100.0,
+        viewer: bool = False,
+        key_prefix: str = "stride",
+        log=sys.stderr,
+    ):
+        if mode not in ("lockstep", "realtime"):
+            raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
+        self.sim = sim
+        self.mode = mode
+        self.id = robot_id or sim.spec_info.name
+        self.keys = Keys(self.id, key_prefix)
+        self.watchdog_s = watchdog_ms / 1000.0
+        self.duration = duration
+        self.lockstep_timeout_s = lockstep_timeout_ms / 1000.0
+        self.log = log
+        self.counters = Counters()
+        self.stop_reason: str | None = None
+        self._stop = threading.Event()
+        self._cmd_q: queue.Queue[bytes] = queue.Queue(maxsize=1024)
+        self._controller_seen = False
+        self._controller_gone = False
+        self._seq = 0
+        self._event_seq = 0
+        self.viewer = None
+        self.last_cmd: wire.Command | None = None
+        self.last_cmd_time: float | None = None
+        self.tripped = False
+        self.session = zenoh.open(
+            zenoh_config(DEFAULT_CONNECT if connect is None else connect, [] if listen is None else listen)
+        )
+        k = self.keys
+        self.pub_state = self.session.declare_publisher(
+            k.state, congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.REAL_TIME, express=True
+        )
+        self.pub_event = self.session.declare_publisher(k.bridge__event)
+        self.sub_cmd = self.session.declare_subscriber(k.command, self._on_command)
+        self.info_json = json.dumps(sim.info(mode))
+        self.queryable = self.session.declare_queryable(k.bridge__info, self._on_info)
+        self.alive_sub = self.session.liveliness().declare_subscriber(
+            k.alive__controller, self._on_controller_alive, history=True
+        )
+        self.token = self.session.liveliness().declare_token(k.alive__bridge)
+        if viewer:
+            self._open_viewer()
+
+    # ------------------------------------------------------------ callbacks
+    def _on_command(self, sample) -> None:
+        try:
+            self._cmd_q.put_nowait(sample.payload.to_bytes())
+        except queue.Full:
+            pass
+
+    def _on_info(self, query) -> None:
+        query.reply(self.keys.bridge__info, self.info_json)
+
+    def _on_controller_alive(self, sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self._controller_seen = True
+            self._controller_gone = False
+        elif self._controller_seen:
+            self._controller_gone = True
+            self.request_stop("controller liveliness token gone")
+
+    def request_stop(self, reason: str) -> None:
+        self.stop_reason = self.stop_reason or reason
+        self._stop.set()
+
+    # ------------------------------------------------------------ helpers
+    def say(self, msg: str) -> None:
+        print(f"stride-mujoco[{self.id}]: {msg}", file=self.log, flush=True)
+
+    def event(self, kind: str, **fields) -> None:
+        body = {"event": kind, "seq": self._event_seq, "tick": self.sim.tick, "sim_time": float(self.sim.data.time), **fields}
+        self._event_seq += 1
+        self.pub_event.put(json.dumps(body))
+
+    def publish_state(self) -> None:
+        st = self.sim.state(seq=self._seq)
+        self._seq += 1
+        self.pub_state.put(st.encode())
+
+    def _open_viewer(self) -> None:
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            self.say("--viewer: no display, running headless")
+            return
+        import mujoco.viewer
+
+        self.viewer = mujoco.viewer.launch_passive(self.sim.model, self.sim.data)
+
+    def _decode(self, raw: bytes) -> wire.Command | None:
+        """Decode and validate a command; None (with an event) if rejected."""
+        try:
+            cmd = wire.Command.decode(raw)
+            if cmd.schema != self.sim.schema:
+                raise wire.WireError("schema_mismatch", f"expected {self.sim.schema:016x}, got {cmd.schema:016x}")
+            if len(cmd.tau_ff) != self.sim.nj:
+                raise wire.WireError("length_mismatch", f"command for {len(cmd.tau_ff)} joints, robot has {self.sim.nj}")
+        except wire.WireError as e:
+            c = self.counters
+            c.rejected += 1
+            c.reject_codes[e.code] = c.reject_codes.get(e.code, 0) + 1
+            if c.reject_codes[e.code] <= 10 or c.rejected % 1000 == 0:
+                self.say(f"command rejected ({e}); applying damping")
+                self.event("command_rejected", code=e.code, reason=str(e), count=c.rejected)
+            return None
+        self.counters.commands += 1
+        return cmd
+
+    def _choose(self, now: float, fresh: wire.Command | None, rejected: bool) -> wire.Command | None:
+        """The command to apply this period, given what arrived; handles the watchdog."""
+        if fresh is not None:
+            self.last_cmd, self.last_cmd_time = fresh, now
+            if self.tripped:
+                self.tripped = False
+                self.say("watchdog cleared: commands are back")
+                self.event("watchdog_cleared")
+            return fresh
+        if rejected:
+            self.counters.damping_ticks += 1
+            return None
+        if self.last_cmd_time is not None and now - self.last_cmd_time < self.watchdog_s:
+            return self.last_cmd  # zero-order hold inside the watchdog window
+        if not self.tripped:
+            self.tripped = True
+            self.counters.watchdog_trips += 1
+            since = None if self.last_cmd_time is None else now - self.last_cmd_time
+            self.say(f"watchdog tripped: no command for {self.watchdog_s * 1000:.0f} ms; applying joint damping")
+            self.event("watchdog_tripped", watchdog_ms=self.watchdog_s * 1000, since_last_command_s=since)
+        self.counters.damping_ticks += 1
+        return None
+
+    def _done(self) -> bool:
+        if self._stop.is_set():
+            if self._controller_gone:
+                self.stop_reason = self.stop_reason or "controller liveliness token gone"
+            return True
+        if self.duration is not None and self.sim.data.time >= self.duration - 1e-12:
+            self.stop_reason = self.stop_reason or "duration reached"
+            return True
+        if self.sim.diverged():
+            self.stop_reason = "simulation diverged (non-finite qpos/qvel)"
+            self.event("diverged")
+            return True
+        return False
+
+    # ------------------------------------------------------------ loops
+    def run(self) -> int:
+        self.say(
+            f"{self.mode}: robot {self.sim.spec_info.name}, {self.sim.nj} joints, "
+            f"dt {self.sim.sim_dt}, control dt {self.sim.control_dt} ({self.sim.substeps} substeps), "
+            f"keys {self.keys.root}/*"
+        )
+        self.event("started", info=json.loads(self.info_json))
+        try:
+            if self.mode == "lockstep":
+                self._run_lockstep()
+            else:
+                self._run_realtime()
+        finally:
+            self.summary()
+        return 0
+
+    def _wait_command(self, tick: int, timeout: float) -> tuple[wire.Command | None, bool]:
+        """Lockstep: wait for a command answering `tick`; (command, any_rejected)."""
+        deadline = time.monotonic() + timeout
+        rejected = False
+        while not self._stop.is_set():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None, rejected
+            try:
+                raw = self._cmd_q.get(timeout=min(left, 0.05))
+            except queue.Empty:
+                continue
+            cmd = self._decode(raw)
+            if cmd is None:
+                rejected = True
+                # A rejected answer for this tick still answers it (damping).
+                try:
+                    (ans,) = wire.struct.unpack_from("<Q", raw, wire.HEADER_LEN + 8)
+                    if ans == tick:
+                        return None, True
+                except Exception:
+                    pass
+                continue
+            if cmd.answers_tick == tick:
+                return cmd, rejected
+            self.counters.stale += 1
+        return None, rejected
+
+    def _run_lockstep(self) -> None:
+        sim = self.sim
+        # Until the first command arrives the simulation does not advance:
+        # re-publish state 0 until a controller answers it.
+        self.publish_state()
+        first = None
+        while first is None and not self._done():
+            first, rej = self._wait_command(sim.tick, 0.1)
+            if first is None and not rej:
+                self.publish_state()
+            elif first is None:
+                break
+        self.say("controller answered; stepping")
+        cmd, rejected = first, first is None
+        while not self._stop.is_set():
+            applied = self._choose(float(sim.data.time), cmd, rejected)
+            sim.step(applied)
+            self.counters.ticks += 1
+            self.publish_state()
+            if self.viewer is not None and sim.tick % max(1, int(0.02 / sim.control_dt)) == 0:
+                self.viewer.sync()
+            if self._done():
+                break
+            cmd, rejected = self._wait_command(sim.tick, self.lockstep_timeout_s)
+            if cmd is None and not rejected:
+                self.counters.missed += 1
+
+    def _run_realtime(self) -> None:
+        sim = self.sim
+        period = sim.control_dt
+        t0 = time.monotonic()
+        last_late_report, late_reported = t0, 0
+        self.publish_state()
+        while not self._done():
+            target = t0 + (sim.tick + 1) * period
+            now = time.monotonic()
+            if target > now:
+                time.sleep(target - now)
+            else:
+                self.counters.overruns += 1
+            fresh, rejected = None, False
+            while True:
+                try:
+                    raw = self._cmd_q.get_nowait()
+                except queue.Empty:
+                    break
+                c = self._decode(raw)
+                if c is None:
+                    rejected, fresh = True, None
+                    continue
+                if c.answers_tick < sim.tick:
+                    self.counters.late += 1
+                fresh, rejected = c, False
+            wall = time.monotonic()
+            applied = self._choose(wall, fresh, rejected)
+            sim.step(applied)
+            self.counters.ticks += 1
+            self.publish_state()
+            if self.viewer is not None and sim.tick % max(1, int(0.02 / period)) == 0:
+                self.viewer.sync()
+            if self.counters.late > late_reported and wall - last_late_report > 1.0:
+                self.event("late_commands", count=self.counters.late, new=self.counters.late - late_reported)
+                self.say(f"{self.counters.late - late_reported} late commands in the last second ({self.counters.late} total)")
+                last_late_report, late_reported = wall, self.counters.late
+
+    def summary(self) -> None:
+        c = self.counters
+        self.say(
+            f"stopped ({self.stop_reason or 'requested'}): {c.ticks} ticks, sim time {self.sim.data.time:.3f} s, "
+            f"{c.commands} commands, {c.rejected} rejected {c.reject_codes or ''}, {c.stale} stale, {c.missed} missed, "
+            f"{c.late} late, {c.watchdog_trips} watchdog trips, {c.damping_ticks} damping ticks, {c.overruns} overruns"
+        )
+        try:
+            self.event("stopped", reason=self.stop_reason, counters={k: v for k, v in vars(c).items()})
+        except Exception:
+            pass
+
+    def close(self) -> None:
+        for obj in (self.token, self.alive_sub, self.queryable, self.sub_cmd, self.pub_event, self.pub_state):
+            try:
+                obj.undeclare()
+            except Exception:
+                pass
+        if self.viewer is not None:
+            self.viewer.close()
+        self.session.close()
+
+
+def install_signal_handlers(bridge: Bridge) -> None:
+    def handler(signum, _frame):
+        bridge.request_stop(signal.Signals(signum).name)
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)

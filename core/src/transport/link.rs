@@ -1,0 +1,211 @@
+//! The controller's end of the bridge protocol.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+use zenoh::Wait;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::{CongestionControl, Priority};
+use zenoh::sample::SampleKind;
+
+use super::latest::SlotQueue;
+use super::wire::{self, Command, State, WireError};
+use super::{Keys, TransportError};
+
+/// What a bridge serves on `<prefix>/<id>/bridge/info` (JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BridgeInfo {
+    /// Robot name.
+    pub robot: String,
+    /// Actuated joint names in schema (URDF tree) order.
+    pub joint_names: Vec<String>,
+    /// Configuration size.
+    pub nq: usize,
+    /// Velocity size.
+    pub nv: usize,
+    /// Physics time step [s].
+    pub sim_dt: f64,
+    /// Control period [s] (one State per period).
+    pub control_dt: f64,
+    /// "lockstep" or "realtime".
+    pub mode: String,
+    /// Base welded to the world.
+    pub fixed_base: bool,
+    /// Contact sites reported in `State::contacts`, in order.
+    #[serde(default)]
+    pub contact_sites: Vec<String>,
+    /// Wire format version the bridge speaks.
+    #[serde(default)]
+    pub wire_version: u16,
+    /// Schema hash, as 16 hex digits.
+    #[serde(default)]
+    pub schema: String,
+}
+
+impl BridgeInfo {
+    /// [`wire::schema_hash`] of the joint names.
+    pub fn schema_hash(&self) -> u64 {
+        wire::schema_hash(&self.joint_names)
+    }
+}
+
+/// Counters of a [`BridgeLink`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LinkStats {
+    /// States received (valid or not).
+    pub states_received: u64,
+    /// States rejected by the decoder or the schema check.
+    pub states_rejected: u64,
+    /// States never read because a newer one arrived first.
+    pub states_skipped: u64,
+    /// Commands published.
+    pub commands_sent: u64,
+}
+
+/// Controller side of the link to a bridge: publishes [`Command`]s on
+/// `command`, receives [`State`]s from `state`, holds the controller's
+/// liveliness token and watches the bridge's.
+pub struct BridgeLink {
+    session: zenoh::Session,
+    keys: Keys,
+    publisher: Publisher<'static>,
+    _state_sub: Subscriber<()>,
+    _alive_sub: Subscriber<()>,
+    _token: LivelinessToken,
+    queue: Arc<SlotQueue<State, WireError>>,
+    received: Arc<AtomicU64>,
+    bridge_alive: Arc<AtomicBool>,
+    schema: Option<u64>,
+    cmd_buf: Vec<u8>,
+    stats: LinkStats,
+}
+
+impl BridgeLink {
+    /// Declare the publisher, the state subscriber (with a `queue_len`-deep
+    /// bounded queue) and the liveliness token `alive/controller`. If
+    /// `schema` is given, states with another schema hash are rejected;
+    /// [`BridgeLink::set_schema`] can set it later (e.g. from
+    /// [`BridgeLink::bridge_info`]).
+    pub fn open(session: &zenoh::Session, keys: Keys, schema: Option<u64>, queue_len: usize) -> Result<Self, TransportError> {
+        let publisher = session
+            .declare_publisher(keys.command())
+            .congestion_control(CongestionControl::Block)
+            .priority(Priority::RealTime)
+            .express(true)
+            .wait()
+            .map_err(TransportError::zenoh)?;
+        let queue: Arc<SlotQueue<State, WireError>> = Arc::new(SlotQueue::new(queue_len));
+        let received = Arc::new(AtomicU64::new(0));
+        let state_sub = {
+            let queue = queue.clone();
+            let received = received.clone();
+            session
+                .declare_subscriber(keys.state())
+                .callback(move |sample| {
+                    received.fetch_add(1, Ordering::Relaxed);
+                    let bytes = sample.payload().to_bytes();
+                    queue.push_with(|st| st.decode_from(&bytes));
+                })
+                .wait()
+                .map_err(TransportError::zenoh)?
+        };
+        let bridge_alive = Arc::new(AtomicBool::new(false));
+        let alive_sub = {
+            let flag = bridge_alive.clone();
+            session
+                .liveliness()
+                .declare_subscriber(keys.alive_bridge())
+                .history(true)
+                .callback(move |s| flag.store(s.kind() == SampleKind::Put, Ordering::Release))
+                .wait()
+                .map_err(TransportError::zenoh)?
+        };
+        let token = session.liveliness().declare_token(keys.alive_controller()).wait().map_err(TransportError::zenoh)?;
+        Ok(Self {
+            session: session.clone(),
+            keys,
+            publisher,
+            _state_sub: state_sub,
+            _alive_sub: alive_sub,
+            _token: token,
+            queue,
+            received,
+            bridge_alive,
+            schema,
+            cmd_buf: Vec::with_capacity(1024),
+            stats: LinkStats::default(),
+        })
+    }
+
+    /// The keys this link uses.
+    pub fn keys(&self) -> &Keys {
+        &self.keys
+    }
+
+    /// Expect states (and stamp nothing else) with this schema hash.
+    pub fn set_schema(&mut self, schema: Option<u64>) {
+        self.schema = schema;
+    }
+
+    /// Query the bridge's `bridge/info` (waits up to `timeout`).
+    pub fn bridge_info(&self, timeout: Duration) -> Result<BridgeInfo, TransportError> {
+        super::fetch_bridge_info(&self.session, &self.keys, timeout)
+    }
+
+    /// Whether the bridge's liveliness token is currently present.
+    pub fn bridge_alive(&self) -> bool {
+        self.bridge_alive.load(Ordering::Acquire)
+    }
+
+    /// Wait up to `timeout` for a state and write the newest one into `out`
+    /// (swapping buffers with the internal pool: no allocation once `out`
+    /// and the pool have grown to the robot's size). Older unread states are
+    /// dropped and counted. Errors: [`TransportError::Timeout`] when nothing
+    /// arrived, [`TransportError::Wire`] when the newest payload was invalid
+    /// or had the wrong schema (then `out` is left unspecified).
+    pub fn recv_state(&mut self, out: &mut State, timeout: Duration) -> Result<(), TransportError> {
+        let (skipped, err) = self.queue.take_latest(out, timeout).ok_or(TransportError::Timeout(timeout))?;
+        self.stats.states_skipped += skipped as u64;
+        if let Some(e) = err {
+            self.stats.states_rejected += 1;
+            return Err(e.into());
+        }
+        if let Some(expected) = self.schema {
+            if out.schema != expected {
+                self.stats.states_rejected += 1;
+                return Err(WireError::SchemaMismatch { expected, got: out.schema }.into());
+            }
+        }
+        Ok(())
+    }
+
+    /// Publish a command (encoded into a reused buffer).
+    ///
+    /// zenoh copies the bytes into its own buffer on `put`; that copy is the
+    /// one allocation on this path.
+    pub fn send_command(&mut self, cmd: &Command) -> Result<(), TransportError> {
+        cmd.encode_into(&mut self.cmd_buf);
+        self.publisher.put(self.cmd_buf.as_slice()).wait().map_err(TransportError::zenoh)?;
+        self.stats.commands_sent += 1;
+        Ok(())
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> LinkStats {
+        LinkStats { states_received: self.received.load(Ordering::Relaxed), ..self.stats }
+    }
+
+    /// States overwritten in the queue before the controller looked at them.
+    pub fn queue_overwritten(&self) -> u64 {
+        self.queue.overwritten()
+    }
+}
+
+impl Drop for BridgeLink {
+    fn drop(&mut self) {
+        self.queue.close();
+    }
+}

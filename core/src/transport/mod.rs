@@ -1,0 +1,62 @@
+//! Wire format and zenoh transport between a stride controller, a simulator
+//! or hardware bridge, and monitors.
+//!
+//! - [`wire`]: the binary message format (State, Command, VelocityCommand,
+//!   Telemetry), shared with the Python MuJoCo bridge (`docs/wire.md`).
+//! - [`TransportConfig`] / [`open_session`]: a zenoh session that by default
+//!   listens on loopback only, peer mode, multicast scouting off.
+//! - [`BridgeLink`]: the controller's side of the bridge protocol.
+//! - [`TelemetryPublisher`] / [`TelemetrySubscriber`]: telemetry off the tick
+//!   thread, and the monitor's end.
+//! - [`CmdVelSubscriber`], [`ConfigQueryable`], [`fetch_config`]: the small
+//!   services a controller offers.
+//!
+//! Key space (see `docs/wire.md`): `<prefix>/<id>/{state, command, telemetry,
+//! cmd_vel, config, bridge/info, bridge/event, alive/bridge, alive/controller}`.
+
+pub mod wire;
+
+mod config;
+mod latest;
+mod link;
+mod services;
+mod telemetry;
+
+pub use config::{Keys, SessionMode, TransportConfig, open_session};
+pub use link::{BridgeInfo, BridgeLink, LinkStats};
+pub use services::{BridgeEvents, CmdVelSubscriber, ConfigQueryable, fetch_bridge_info, fetch_config};
+pub use telemetry::{TelemetryPublisher, TelemetryStats, TelemetrySubscriber};
+
+pub use zenoh;
+
+use std::time::Duration;
+
+/// Errors of the transport layer. A receive timeout is its own variant: it is
+/// what the controller's watchdog acts on.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// Nothing arrived within the timeout.
+    #[error("timed out after {0:?}")]
+    Timeout(Duration),
+    /// A payload was rejected by the wire decoder.
+    #[error("wire: {0}")]
+    Wire(#[from] wire::WireError),
+    /// zenoh failed (open, declare, put, get).
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    /// The transport configuration is unusable.
+    #[error("config: {0}")]
+    Config(String),
+    /// A queried peer answered with something unusable.
+    #[error("bad reply from {key}: {reason}")]
+    BadReply { key: String, reason: String },
+    /// The other side is gone (channel or session closed).
+    #[error("disconnected: {0}")]
+    Disconnected(&'static str),
+}
+
+impl TransportError {
+    pub(crate) fn zenoh(e: impl std::fmt::Display) -> Self {
+        Self::Zenoh(e.to_string())
+    }
+}
