@@ -184,7 +184,10 @@ class Bridge:
         if rejected:
             self.counters.damping_ticks += 1
             return None
-        if self.last_cmd_time is not None and now - self.last_cmd_time < self.watchdog_s:
+        if self.last_cmd_time is None:
+            self.counters.damping_ticks += 1
+            return None  # no controller yet: damping; the watchdog arms with the first command
+        if now - self.last_cmd_time < self.watchdog_s:
             return self.last_cmd  # zero-order hold inside the watchdog window
         if not self.tripped:
             self.tripped = True

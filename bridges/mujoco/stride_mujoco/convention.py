@@ -38,12 +38,24 @@ def quat_xyzw_to_rot(q: np.ndarray) -> np.ndarray:
     )
 
 
+def _rotate(qx: float, qy: float, qz: float, qw: float, v) -> list[float]:
+    """Rotate vector v by the unit quaternion (x y z w) (t = 2 u×v; v' = v + w t + u×t)."""
+    vx, vy, vz = float(v[0]), float(v[1]), float(v[2])
+    tx, ty, tz = 2.0 * (qy * vz - qz * vy), 2.0 * (qz * vx - qx * vz), 2.0 * (qx * vy - qy * vx)
+    return [vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz), vz + qw * tz + (qx * ty - qy * tx)]
+
+
 def free_mj_to_pin(qpos7: np.ndarray, qvel6: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """MuJoCo free joint (qpos 7, qvel 6) → pinocchio free flyer (q 7, v 6)."""
-    quat = wxyz_to_xyzw(qpos7[3:7])
-    r = quat_xyzw_to_rot(quat)
-    q = np.concatenate((qpos7[0:3], quat))
-    v = np.concatenate((r.T @ qvel6[0:3], qvel6[3:6]))
+    """MuJoCo free joint (qpos 7, qvel 6) → pinocchio free flyer (q 7, v 6).
+
+    v_lin(base) = Rᵀ v_lin(world): rotation by the conjugate quaternion."""
+    w, x, y, z = (float(a) for a in qpos7[3:7])
+    n2 = w * w + x * x + y * y + z * z
+    if n2 > 0.0 and abs(n2 - 1.0) > 1e-12:  # MuJoCo normalises when integrating; be exact anyway
+        n = n2 ** 0.5
+        w, x, y, z = w / n, x / n, y / n, z / n
+    q = np.array([qpos7[0], qpos7[1], qpos7[2], qpos7[4], qpos7[5], qpos7[6], qpos7[3]], dtype=np.float64)
+    v = np.array(_rotate(-x, -y, -z, w, qvel6[0:3]) + [qvel6[3], qvel6[4], qvel6[5]], dtype=np.float64)
     return q, v
 
 

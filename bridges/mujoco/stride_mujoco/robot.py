@@ -68,7 +68,7 @@ def load_robot_spec(folder: str | Path) -> RobotSpec:
     toml: dict = {}
     if (folder / "robot.toml").exists():
         toml = tomllib.loads((folder / "robot.toml").read_text())
-        s = _find_toml_str(toml, "mujoco.scene", "robot.mujoco.scene", "scene", "files.scene")
+        s = _find_toml_str(toml, "robot.scene", "mujoco.scene", "robot.mujoco.scene", "scene", "files.scene")
         if s:
             scene = folder / s
     if not scene.exists():
@@ -133,9 +133,29 @@ class Sensors:
     acc_adr: int | None
     touch_names: list[str]
     touch_adr: np.ndarray
+    # robot.toml [[contacts]]: name and the body whose contacts are summed
+    contact_names: list[str] = field(default_factory=list)
+    contact_bodies: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
-def sensors_for(model: mujoco.MjModel) -> Sensors:
+def contacts_from_toml(model: mujoco.MjModel, toml: dict) -> tuple[list[str], np.ndarray]:
+    """robot.toml `[[contacts]]` entries (name, frame = a site or body name)."""
+    names, bodies = [], []
+    for c in toml.get("contacts", []) or []:
+        frame = c.get("frame") or c.get("site") or c.get("body") or c.get("name")
+        sid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, frame)
+        if sid >= 0:
+            bid = int(model.site_bodyid[sid])
+        else:
+            bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, frame)
+            if bid < 0:
+                raise ValueError(f"robot.toml contact {c!r}: no site or body {frame!r} in the scene")
+        names.append(str(c.get("name", frame)))
+        bodies.append(bid)
+    return names, np.array(bodies, dtype=int)
+
+
+def sensors_for(model: mujoco.MjModel, toml: dict | None = None) -> Sensors:
     S = mujoco.mjtSensor
 
     def first(t):
@@ -145,7 +165,10 @@ def sensors_for(model: mujoco.MjModel) -> Sensors:
         return None
 
     touch = [i for i in range(model.nsensor) if int(model.sensor_type[i]) == S.mjSENS_TOUCH]
+    cnames, cbodies = contacts_from_toml(model, toml or {})
     return Sensors(
+        contact_names=cnames,
+        contact_bodies=cbodies,
         quat_adr=first(S.mjSENS_FRAMEQUAT),
         gyro_adr=first(S.mjSENS_GYRO),
         acc_adr=first(S.mjSENS_ACCELEROMETER),

@@ -107,7 +107,8 @@ class Sim:
             conv.to_mj(q0, np.zeros(conv.nv), self.data.qpos, self.data.qvel)
         mujoco.mj_forward(model, self.data)
         self.act = actuation_for(model, self.spec_info.joint_names)
-        self.sensors = sensors_for(model)
+        self.sensors = sensors_for(model, self.spec_info.toml)
+        self._f6 = np.zeros(6)
         self.nj = len(self.spec_info.joint_names)
         self.nq = self.nj + (7 if self.has_free else 0)
         self.nv = self.nj + (6 if self.has_free else 0)
@@ -154,12 +155,32 @@ class Sim:
         gyro = d.sensordata[s.gyro_adr : s.gyro_adr + 3].copy() if s.gyro_adr is not None else (
             v[3:6].copy() if self.has_free else np.zeros(3))
         acc = d.sensordata[s.acc_adr : s.acc_adr + 3].copy() if s.acc_adr is not None else np.zeros(3)
-        touch = d.sensordata[s.touch_adr].copy() if len(s.touch_adr) else np.zeros(0)
+        touch = self.contact_forces()
         return wire.State(
             q=q, v=v, tau=tau, imu_quat=quat, gyro=gyro, accel=acc,
             contact_active=touch > 0.0, contact_force=touch,
             tick=self.tick, seq=seq, stamp=float(d.time), schema=self.schema,
         )
+
+    def contact_names(self) -> list[str]:
+        s = self.sensors
+        return list(s.contact_names) if s.contact_names else list(s.touch_names)
+
+    def contact_forces(self) -> np.ndarray:
+        """Normal force per contact: robot.toml [[contacts]] (sum over the
+        MuJoCo contacts touching that body), else the touch sensors."""
+        s, d, m = self.sensors, self.data, self.model
+        if not s.contact_names:
+            return d.sensordata[s.touch_adr].copy() if len(s.touch_adr) else np.zeros(0)
+        out = np.zeros(len(s.contact_bodies))
+        for i in range(d.ncon):
+            c = d.contact[i]
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+            hit = np.flatnonzero((s.contact_bodies == b1) | (s.contact_bodies == b2))
+            if len(hit):
+                mujoco.mj_contactForce(m, d, i, self._f6)
+                out[hit] += self._f6[0]
+        return out
 
     # ------------------------------------------------------------ stepping
     def _joint_qd(self) -> tuple[np.ndarray, np.ndarray]:
@@ -211,7 +232,7 @@ class Sim:
             "control_dt": self.control_dt,
             "mode": mode,
             "fixed_base": self.fixed_base,
-            "contact_sites": list(self.sensors.touch_names),
+            "contact_sites": self.contact_names(),
             "wire_version": wire.VERSION,
             "schema": f"{self.schema:016x}",
             "torque_limits": [[float(a), float(b)] for a, b in zip(self.act.tau_min, self.act.tau_max)],

@@ -111,6 +111,16 @@ def _f64(a) -> bytes:
 
 _STATE_FIXED = 8 + 8 + 10 * 8
 _CONTACT = np.dtype([("flag", "u1"), ("force", "<f8")])
+_STATE_STRUCTS: dict[tuple[int, int, int, int], struct.Struct] = {}
+
+
+def _state_struct(nq: int, nv: int, nj: int, nc: int) -> struct.Struct:
+    key = (nq, nv, nj, nc)
+    st = _STATE_STRUCTS.get(key)
+    if st is None:
+        st = struct.Struct("<4sHHQdQII" + "HHHHQ" + f"{nq + nv + nj + 10}d" + "Bd" * nc)
+        _STATE_STRUCTS[key] = st
+    return st
 
 
 @dataclass
@@ -130,17 +140,14 @@ class State:
 
     def encode(self) -> bytes:
         nq, nv, nj, nc = len(self.q), len(self.v), len(self.tau), len(self.contact_force)
-        plen = _STATE_FIXED + 8 * (nq + nv + nj) + 9 * nc
-        contacts = np.empty(nc, dtype=_CONTACT)
-        contacts["flag"] = np.asarray(self.contact_active, dtype=bool)
-        contacts["force"] = self.contact_force
-        return b"".join(
-            (
-                _header(KIND_STATE, self.seq, self.stamp, self.schema, plen),
-                struct.pack("<HHHHQ", nq, nv, nj, nc, self.tick),
-                _f64(np.concatenate((self.q, self.v, self.tau, self.imu_quat, self.gyro, self.accel))),
-                contacts.tobytes(),
-            )
+        st = _state_struct(nq, nv, nj, nc)
+        plen = st.size - HEADER_LEN
+        contacts = []
+        for a, f in zip(np.asarray(self.contact_active, dtype=bool).tolist(), np.asarray(self.contact_force).tolist()):
+            contacts += (int(a), f)
+        return st.pack(
+            MAGIC, VERSION, KIND_STATE, self.seq, self.stamp, self.schema, plen, 0, nq, nv, nj, nc, self.tick,
+            *np.concatenate((self.q, self.v, self.tau, self.imu_quat, self.gyro, self.accel)).tolist(), *contacts,
         )
 
     @classmethod

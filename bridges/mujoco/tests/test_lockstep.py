@@ -136,3 +136,26 @@ def test_bad_arguments_exit_2(tmp_path):
     br = BridgeProcess("--initial-q", "[1, 2]")
     rc, err = br.wait()
     assert rc == 2 and "needs 9 values" in err
+
+
+def test_realtime_mode_paces_wall_clock():
+    import time
+
+    br = BridgeProcess("--mode", "realtime", "--control-dt", "0.004", "--duration", "0.6")
+    ctl = FakeController(br.endpoint, br.id)
+    try:
+        info = ctl.info()
+        assert info["mode"] == "realtime"
+        ctl.policy = pd_policy(len(info["joint_names"]))
+        ctl.go_alive()
+        t0 = time.monotonic()
+        rc, err = br.wait()
+        wall = time.monotonic() - t0
+    finally:
+        br.kill()
+        ctl.close()
+    assert rc == 0, err
+    ticks = [wire.State.decode(s).tick for s in ctl.states]
+    assert ticks == sorted(ticks) and ticks[-1] == 150
+    assert wall > 0.5, wall  # paced, not as fast as possible
+    assert "late" in err and "overruns" in err
