@@ -19,8 +19,12 @@ fn f(v: &Value) -> f64 {
     v.as_f64().unwrap_or(f64::NAN) // JSON null = NaN
 }
 
+/// Equal values, same sign of zero. serde_json's default float parser may be
+/// one ulp off, so the manifest check allows that; byte identity is checked
+/// exactly by re-encoding.
 fn same(a: f64, b: f64) -> bool {
-    (a.is_nan() && b.is_nan()) || (a == b && a.is_sign_negative() == b.is_sign_negative())
+    (a.is_nan() && b.is_nan())
+        || (a.is_sign_negative() == b.is_sign_negative() && (a == b || (a - b).abs() <= 4.0 * f64::EPSILON * b.abs()))
 }
 
 fn vec_eq(got: &[f64], want: &Value) -> bool {

@@ -257,20 +257,21 @@ class Bridge:
             self.counters.stale += 1
         return None, rejected
 
+    def _wait_first_command(self) -> tuple[wire.Command | None, bool]:
+        """Until the first command arrives the simulation does not advance:
+        re-publish state 0 every 100 ms until a controller answers it."""
+        self.publish_state()
+        while not self._done():
+            first, rej = self._wait_command(self.sim.tick, 0.1)
+            if first is not None or rej:
+                self.say("controller answered; stepping")
+                return first, rej
+            self.publish_state()
+        return None, False
+
     def _run_lockstep(self) -> None:
         sim = self.sim
-        # Until the first command arrives the simulation does not advance:
-        # re-publish state 0 until a controller answers it.
-        self.publish_state()
-        first = None
-        while first is None and not self._done():
-            first, rej = self._wait_command(sim.tick, 0.1)
-            if first is None and not rej:
-                self.publish_state()
-            elif first is None:
-                break
-        self.say("controller answered; stepping")
-        cmd, rejected = first, first is None
+        cmd, rejected = self._wait_first_command()
         while not self._stop.is_set():
             applied = self._choose(float(sim.data.time), cmd, rejected)
             sim.step(applied)
@@ -288,8 +289,11 @@ class Bridge:
         sim = self.sim
         period = sim.control_dt
         t0 = time.monotonic()
+        first, rejected = self._wait_first_command()
+        if first is not None or rejected:
+            self._choose(time.monotonic(), first, rejected)
+        t0 = time.monotonic() - sim.tick * period
         last_late_report, late_reported = t0, 0
-        self.publish_state()
         while not self._done():
             target = t0 + (sim.tick + 1) * period
             now = time.monotonic()
