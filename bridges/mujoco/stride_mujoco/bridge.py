@@ -282,7 +282,7 @@ class Bridge:
             if self._done():
                 break
             cmd, rejected = self._wait_command(sim.tick, self.lockstep_timeout_s)
-            if cmd is None and not rejected:
+            if cmd is None and not rejected and not self._stop.is_set():
                 self.counters.missed += 1
 
     def _run_realtime(self) -> None:

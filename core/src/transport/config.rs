@@ -85,8 +85,10 @@ impl TransportConfig {
         set(&mut c, "listen/endpoints", js(listen))?;
         set(&mut c, "connect/endpoints", js(&self.connect))?;
         set(&mut c, "scouting/multicast/enabled", js(&self.multicast_scouting))?;
-        // No admin space, no timestamping: a control link, not a database.
+        // No admin space: a control link, not a database.
         set(&mut c, "adminspace/enabled", "false".into())?;
+        // Retry connecting quickly (default starts at 1 s), so whichever side starts first is fine.
+        set(&mut c, "connect/retry", r#"{"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}"#.into())?;
         Ok(c)
     }
 
