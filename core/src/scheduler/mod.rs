@@ -7,10 +7,12 @@
 
 mod build;
 pub mod safety;
+mod scenario;
 pub mod telemetry;
 pub mod timing;
 
 pub use build::{BuildError, build_controller, robot_dir};
+pub use scenario::Scenario;
 
 use crate::control::{ControlFrame, OperatorCommand, RobotDynamics, Stage, StageKind, TickContext};
 use crate::plugin::GuardedStage;

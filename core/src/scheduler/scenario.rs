@@ -1,0 +1,59 @@
+//! What the operator asks for at time t: the scenario's phases (stand →
+//! step in place → walk) and velocity schedule, and a live velocity command
+//! (from zenoh) that takes precedence while it is fresh.
+
+use crate::config::run::ScenarioConfig;
+use crate::control::{OperatorCommand, Phase};
+
+/// The scenario as a function of time.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    config: ScenarioConfig,
+}
+
+impl Scenario {
+    pub fn new(config: ScenarioConfig) -> Self {
+        Scenario { config }
+    }
+
+    /// Phase and velocity at `t`; `live` (a fresh velocity command) replaces
+    /// the scheduled velocity and, once walking has begun, keeps walking.
+    pub fn operator_at(&self, t: f64, live: Option<[f64; 3]>) -> OperatorCommand {
+        let c = &self.config;
+        let phase = if t < c.stand_until_s {
+            Phase::Stand
+        } else if t < c.step_in_place_until_s {
+            Phase::StepInPlace
+        } else {
+            Phase::Walk
+        };
+        let scheduled = c.walk.changes.iter().filter(|ch| ch.at_s <= t).max_by(|a, b| a.at_s.total_cmp(&b.at_s)).map_or(c.walk.velocity, |ch| ch.velocity);
+        let velocity = match phase {
+            Phase::Walk => live.unwrap_or(scheduled),
+            _ => [0.0; 3],
+        };
+        OperatorCommand { phase, velocity }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::run::{VelocityChange, WalkConfig};
+
+    #[test]
+    fn phases_and_velocity_schedule() {
+        let s = Scenario::new(ScenarioConfig {
+            stand_until_s: 0.5,
+            step_in_place_until_s: 1.5,
+            walk: WalkConfig { velocity: [1.0, 0.0, 0.0], changes: vec![VelocityChange { at_s: 5.0, velocity: [0.5, 0.1, 0.2] }] },
+            push: vec![],
+        });
+        assert_eq!(s.operator_at(0.2, None), OperatorCommand { phase: Phase::Stand, velocity: [0.0; 3] });
+        assert_eq!(s.operator_at(1.0, None).phase, Phase::StepInPlace);
+        assert_eq!(s.operator_at(1.0, Some([1.0, 0.0, 0.0])).velocity, [0.0; 3]);
+        assert_eq!(s.operator_at(2.0, None).velocity, [1.0, 0.0, 0.0]);
+        assert_eq!(s.operator_at(6.0, None).velocity, [0.5, 0.1, 0.2]);
+        assert_eq!(s.operator_at(6.0, Some([-0.5, 0.0, 0.0])).velocity, [-0.5, 0.0, 0.0]);
+    }
+}
