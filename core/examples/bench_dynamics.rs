@@ -4,6 +4,10 @@
 //! batches).
 //!
 //! `cargo run --release -p stride-core --example bench_dynamics -- ROBOT_DIR [--state-out FILE] [--batches N]`
+//!
+//! `--profile CASE N` instead calls one case N times, untimed, for
+//! `valgrind --tool=callgrind` (instruction counts do not suffer from a
+//! shared machine's noise).
 
 #[path = "../benches/common/mod.rs"]
 mod common;
@@ -53,9 +57,15 @@ fn main() {
     let mut dir = None;
     let mut state_out = None;
     let mut batches = 2000;
+    let mut profile = None;
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--state-out" => state_out = Some(PathBuf::from(args.next().expect("--state-out FILE"))),
+            "--profile" => {
+                let case = args.next().expect("--profile CASE N");
+                let n: usize = args.next().and_then(|n| n.parse().ok()).expect("--profile CASE N");
+                profile = Some((case, n));
+            }
             "--batches" => batches = args.next().and_then(|n| n.parse().ok()).expect("--batches N"),
             _ => dir = Some(PathBuf::from(arg)),
         }
@@ -67,6 +77,14 @@ fn main() {
     let mut bench = Bench::new(&dir);
     if let Some(path) = state_out {
         std::fs::write(&path, bench.state_text()).expect("write state");
+    }
+    if let Some((case, n)) = profile {
+        let &(_, run) = CASES.iter().find(|(name, _)| *name == case).unwrap_or_else(|| panic!("no case {case:?}"));
+        bench.prepare();
+        for _ in 0..n {
+            run(&mut bench);
+        }
+        return;
     }
     let mut medians = serde_json::Map::new();
     for &(name, run) in CASES {

@@ -20,7 +20,8 @@ pub enum ReferenceFrame {
 /// are rotated into the axes `rotation` (the frame's orientation in the world).
 /// Needs [`forward_kinematics`](super::forward_kinematics) at q.
 pub fn point_jacobian(model: &Model, data: &Data, joint: usize, point: &Vector3<f64>, rotation: &Matrix3<f64>, rf: ReferenceFrame, out: &mut Matrix6xX<f64>) {
-    out.fill(0.0);
+    // A slice fill is a memset; nalgebra's `fill` walks an element iterator.
+    out.as_mut_slice().fill(0.0);
     for &j in &model.supports[joint] {
         let jm = &model.joints[j];
         for k in jm.idx_v..jm.idx_v + jm.nv() {
