@@ -23,24 +23,31 @@ pub(crate) fn composite_inertias(model: &Model, data: &mut Data) {
 }
 
 /// Joint-space mass matrix `M(q)` into `data.mass_matrix` (both triangles):
-/// `M_{jk} = S_jᵀ I^c_i S_k` for every column k of joint i and every column j
-/// of a joint supporting i (Featherstone *RBDA* Table 6.2, world-frame form).
+/// `M_{jk} = S_jᵀ I^c_i S_k` for every column j of joint i and every column
+/// k of a joint in i's subtree, whose composite inertia is `I^c_i`
+/// (Featherstone *RBDA* Table 6.2, world-frame form). The subtree's columns
+/// are contiguous (depth-first order), so each row of joint i is one pass
+/// over `ycrb_columns[idx_v_i .. end of subtree]`, as in pinocchio.
 pub fn crba<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>) -> &'d DMatrix<f64> {
     kinematics_pass(model, data, q, None, Accel::Skip);
     composite_inertias(model, data);
-    let m = &mut data.mass_matrix;
+    let nv = model.nv;
+    let m = data.mass_matrix.as_mut_slice(); // column-major, nv × nv
     for i in (1..model.njoints()).rev() {
         let joint = &model.joints[i];
+        let (start, own_end) = (joint.idx_v, joint.idx_v + joint.nv());
+        let end = model.joints.get(model.subtree_end[i]).map_or(nv, |next| next.idx_v);
         let ycrb = &data.o_ycrb[i];
-        for k in joint.idx_v..joint.idx_v + joint.nv() {
-            let f = ycrb.act(&data.joint_columns[k]);
-            for &s in &model.supports[i] {
-                let sj = &model.joints[s];
-                for l in sj.idx_v..sj.idx_v + sj.nv() {
-                    let x = data.joint_columns[l].dot(&f);
-                    m[(l, k)] = x;
-                    m[(k, l)] = x;
-                }
+        for k in start..own_end {
+            data.ycrb_columns[k] = ycrb.act(&data.joint_columns[k]);
+        }
+        for j in start..own_end {
+            let s = &data.joint_columns[j];
+            // Column j, rows start..end (contiguous), and row j (strided).
+            for (k, f) in (start..end).zip(&data.ycrb_columns[start..end]) {
+                let x = s.dot(f);
+                m[j * nv + k] = x;
+                m[k * nv + j] = x;
             }
         }
     }

@@ -28,6 +28,10 @@ pub struct Data {
     pub o_inertia: Vec<SpatialInertia>,
     /// Composite (subtree) inertia of each joint about the world origin.
     pub o_ycrb: Vec<SpatialInertia>,
+    /// `I^c_i S_k` for each velocity index k of joint i: the momentum of
+    /// joint i's subtree moving at S_k (crba scratch; pinocchio's `data.Ag`
+    /// before the centroidal shift).
+    pub ycrb_columns: Vec<Force>,
     /// Joint-space mass matrix M(q) (both triangles filled).
     pub mass_matrix: DMatrix<f64>,
     /// Joint torques from [`rnea`](crate::algorithms::rnea).
@@ -64,6 +68,7 @@ impl Data {
             of: vec![Force::ZERO; nj],
             o_inertia: vec![SpatialInertia::ZERO; nj],
             o_ycrb: vec![SpatialInertia::ZERO; nj],
+            ycrb_columns: vec![Force::ZERO; nv],
             mass_matrix: DMatrix::zeros(nv, nv),
             tau: DVector::zeros(nv),
             nle: DVector::zeros(nv),
