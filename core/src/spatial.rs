@@ -229,9 +229,16 @@ impl SpatialInertia {
     #[inline]
     pub fn from_body(body: &Inertia, a_m_b: &Se3) -> Self {
         let c = a_m_b.act_point(&body.lever);
-        let ic = a_m_b.rotation * body.inertia * a_m_b.rotation.transpose();
-        let sc = skew(&c);
-        SpatialInertia { mass: body.mass, moment: c * body.mass, rotational: ic - sc * sc * body.mass }
+        let r = &a_m_b.rotation;
+        let ic = r * body.inertia * r.transpose();
+        // Parallel axes: I_O = I_c − m [c]×² = I_c + m (|c|² 1 − c cᵀ).
+        let mc = c * body.mass;
+        let mut rotational = ic - mc * c.transpose();
+        let d = mc.dot(&c);
+        rotational.m11 += d;
+        rotational.m22 += d;
+        rotational.m33 += d;
+        SpatialInertia { mass: body.mass, moment: mc, rotational }
     }
 
     /// Centre of mass (the origin when the mass is zero).
