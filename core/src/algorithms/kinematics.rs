@@ -1,19 +1,25 @@
 //! Forward kinematics: joint placements, world-frame motion subspaces,
 //! body velocities and accelerations.
 
-use crate::model::{Data, JointKind, Model};
-use crate::spatial::{Motion, Se3, axis_angle, quat_to_matrix};
+use crate::model::{Data, Joint, JointKind, Model};
+use crate::spatial::{Motion, Se3, quat_to_matrix};
 use nalgebra::{DVector, Vector3};
 
-/// The joint's own motion at coordinates `q` (the transform from the joint
-/// frame at q = 0 to the moved frame).
+/// The placement of the joint frame at coordinates `q` in its parent joint's
+/// frame: the placement at q = 0 composed with the joint's own motion.
 #[inline]
-fn joint_motion(kind: JointKind, axis: &Vector3<f64>, q: &[f64]) -> Se3 {
-    match kind {
-        JointKind::Universe => Se3::identity(),
-        JointKind::FreeFlyer => Se3::new(quat_to_matrix(q[3], q[4], q[5], q[6]), Vector3::new(q[0], q[1], q[2])),
-        JointKind::Revolute | JointKind::RevoluteUnbounded => Se3::new(axis_angle(axis, q[0]), Vector3::zeros()),
-        JointKind::Prismatic => Se3::new(nalgebra::Matrix3::identity(), axis * q[0]),
+fn joint_placement(joint: &Joint, q: &[f64]) -> Se3 {
+    let p = &joint.placement;
+    match joint.kind {
+        JointKind::Universe => *p,
+        JointKind::FreeFlyer => p.compose(&Se3::new(quat_to_matrix(q[3], q[4], q[5], q[6]), Vector3::new(q[0], q[1], q[2]))),
+        JointKind::Revolute | JointKind::RevoluteUnbounded => {
+            // R_p exp([a]× q) by Rodrigues' formula, with R_p[a]× and R_p[a]×² precomputed.
+            let (s, c) = q[0].sin_cos();
+            let [rk, rk2] = &joint.rodrigues;
+            Se3::new(p.rotation + rk * s + rk2 * (1.0 - c), p.translation)
+        }
+        JointKind::Prismatic => Se3::new(p.rotation, p.act_point(&(joint.axis * q[0]))),
     }
 }
 
@@ -41,7 +47,7 @@ pub(crate) fn kinematics_pass(model: &Model, data: &mut Data, q: &DVector<f64>, 
     let q = q.as_slice();
     for i in 1..model.njoints() {
         let joint = &model.joints[i];
-        let local = joint.placement.compose(&joint_motion(joint.kind, &joint.axis, &q[joint.idx_q..]));
+        let local = joint_placement(joint, &q[joint.idx_q..]);
         let world = data.o_m_i[joint.parent].compose(&local);
         data.li_m_i[i] = local;
         data.o_m_i[i] = world;

@@ -12,8 +12,8 @@ mod urdf;
 pub use data::Data;
 pub use urdf::{ModelError, build_model_from_urdf_file, build_model_from_urdf_str};
 
-use crate::spatial::{Inertia, Se3};
-use nalgebra::Vector3;
+use crate::spatial::{Inertia, Se3, skew};
+use nalgebra::{Matrix3, Vector3};
 
 /// The kind of a joint and the coordinates it uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -90,9 +90,22 @@ pub struct Joint {
     pub idx_q: usize,
     pub idx_v: usize,
     pub limits: JointLimits,
+    /// `(R_p [a]×, R_p [a]×²)` for the placement rotation `R_p` and unit
+    /// axis `a` of a revolute joint, so that by Rodrigues' formula the
+    /// joint's rotation in its parent is `R_p + sin q · R_p[a]× + (1 − cos q) · R_p[a]×²`
+    /// without a matrix product per call.
+    pub rodrigues: [Matrix3<f64>; 2],
 }
 
 impl Joint {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(name: String, kind: JointKind, parent: usize, placement: Se3, axis: Vector3<f64>, idx_q: usize, idx_v: usize, limits: JointLimits) -> Joint {
+        let k = skew(&axis);
+        let rk = placement.rotation * k;
+        let rodrigues = [rk, rk * k];
+        Joint { name, kind, parent, placement, axis, idx_q, idx_v, limits, rodrigues }
+    }
+
     pub fn nq(&self) -> usize {
         self.kind.nq()
     }

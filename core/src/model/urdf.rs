@@ -74,16 +74,7 @@ impl<'a> Builder<'a> {
         if roots.len() != 1 {
             return Err(ModelError::Roots(roots.len(), roots.join(", ")));
         }
-        let universe = Joint {
-            name: "universe".into(),
-            kind: JointKind::Universe,
-            parent: 0,
-            placement: Se3::identity(),
-            axis: Vector3::zeros(),
-            idx_q: 0,
-            idx_v: 0,
-            limits: JointLimits::NONE,
-        };
+        let universe = Joint::new("universe".into(), JointKind::Universe, 0, Se3::identity(), Vector3::zeros(), 0, 0, JointLimits::NONE);
         let model = Model {
             name: robot.name.clone(),
             joints: vec![universe],
@@ -118,7 +109,7 @@ impl<'a> Builder<'a> {
     fn add_joint(&mut self, name: String, kind: JointKind, parent: usize, placement: Se3, axis: Vector3<f64>, limits: JointLimits) -> usize {
         let m = &mut self.model;
         let id = m.joints.len();
-        m.joints.push(Joint { name, kind, parent, placement, axis, idx_q: m.nq, idx_v: m.nv, limits });
+        m.joints.push(Joint::new(name, kind, parent, placement, axis, m.nq, m.nv, limits));
         m.nq += kind.nq();
         m.nv += kind.nv();
         m.inertias.push(Inertia::zero());
