@@ -31,9 +31,16 @@ fn main() {
             _ => panic!("unknown argument {a}"),
         }
     }
-    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
     let ep = format!("tcp/127.0.0.1:{port}");
-    let cfg = TransportConfig { listen: vec![ep.clone()], ..TransportConfig::default() };
+    let cfg = TransportConfig {
+        listen: vec![ep.clone()],
+        ..TransportConfig::default()
+    };
     let session = open_session(&cfg).unwrap();
     let keys = cfg.keys("rt");
     let mut link = BridgeLink::open(&session, keys, None, 4).unwrap();
@@ -41,7 +48,18 @@ fn main() {
     let mut child = Proc::new(&python)
         .args(["-m", "stride_mujoco", "--robot"])
         .arg(&robot)
-        .args(["--id", "rt", "--connect", &ep, "--mode", "lockstep", "--control-dt", &control_dt, "--lockstep-timeout-ms", "2000"])
+        .args([
+            "--id",
+            "rt",
+            "--connect",
+            &ep,
+            "--mode",
+            "lockstep",
+            "--control-dt",
+            &control_dt,
+            "--lockstep-timeout-ms",
+            "2000",
+        ])
         .env("PYTHONPATH", root.join("bridges/mujoco"))
         .stderr(Stdio::inherit())
         .spawn()
@@ -60,14 +78,18 @@ fn main() {
     };
     link.set_schema(Some(info.schema_hash()));
     let nj = info.joint_names.len();
-    eprintln!("bridge: {} joints {:?}, control dt {} s, sim dt {} s", nj, info.joint_names, info.control_dt, info.sim_dt);
+    eprintln!(
+        "bridge: {} joints {:?}, control dt {} s, sim dt {} s",
+        nj, info.joint_names, info.control_dt, info.sim_dt
+    );
 
     let mut st = State::with_dims(info.nq, info.nv, nj, info.contact_sites.len());
     let mut cmd = Command::with_joints(nj);
     cmd.schema = info.schema_hash();
     cmd.kp.fill(20.0);
     cmd.kd.fill(0.5);
-    link.recv_state(&mut st, Duration::from_secs(30)).expect("first state");
+    link.recv_state(&mut st, Duration::from_secs(30))
+        .expect("first state");
     let warmup = 200;
     let mut rtt = Vec::with_capacity(n);
     let mut last_tick = st.tick;
@@ -79,7 +101,8 @@ fn main() {
         let t0 = Instant::now();
         link.send_command(&cmd).unwrap();
         loop {
-            link.recv_state(&mut st, Duration::from_secs(5)).expect("state");
+            link.recv_state(&mut st, Duration::from_secs(5))
+                .expect("state");
             if st.tick > last_tick {
                 break;
             }

@@ -64,14 +64,19 @@ impl TransportConfig {
     /// socket is set explicitly, so nothing listens beyond what is listed.
     pub fn zenoh_config(&self) -> Result<zenoh::Config, TransportError> {
         if self.key_prefix.is_empty() || self.key_prefix.contains(['*', '$', '?', '#']) {
-            return Err(TransportError::Config(format!("key_prefix {:?} is not a plain key", self.key_prefix)));
+            return Err(TransportError::Config(format!(
+                "key_prefix {:?} is not a plain key",
+                self.key_prefix
+            )));
         }
         let mode = match self.mode {
             SessionMode::Peer => "peer",
             SessionMode::Client => "client",
         };
         if self.mode == SessionMode::Client && self.connect.is_empty() {
-            return Err(TransportError::Config("client mode needs at least one `connect` endpoint".into()));
+            return Err(TransportError::Config(
+                "client mode needs at least one `connect` endpoint".into(),
+            ));
         }
         let listen: &[String] = match self.mode {
             SessionMode::Peer => &self.listen,
@@ -79,16 +84,25 @@ impl TransportConfig {
         };
         let mut c = zenoh::Config::default();
         let set = |c: &mut zenoh::Config, k: &str, v: String| {
-            c.insert_json5(k, &v).map_err(|e| TransportError::Config(format!("{k} = {v}: {e}")))
+            c.insert_json5(k, &v)
+                .map_err(|e| TransportError::Config(format!("{k} = {v}: {e}")))
         };
         set(&mut c, "mode", js(mode))?;
         set(&mut c, "listen/endpoints", js(listen))?;
         set(&mut c, "connect/endpoints", js(&self.connect))?;
-        set(&mut c, "scouting/multicast/enabled", js(&self.multicast_scouting))?;
+        set(
+            &mut c,
+            "scouting/multicast/enabled",
+            js(&self.multicast_scouting),
+        )?;
         // No admin space: a control link, not a database.
         set(&mut c, "adminspace/enabled", "false".into())?;
         // Retry connecting quickly (default starts at 1 s), so whichever side starts first is fine.
-        set(&mut c, "connect/retry", r#"{"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}"#.into())?;
+        set(
+            &mut c,
+            "connect/retry",
+            r#"{"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}"#.into(),
+        )?;
         Ok(c)
     }
 
@@ -104,7 +118,9 @@ fn js<T: Serialize + ?Sized>(v: &T) -> String {
 
 /// Open a zenoh session from a [`TransportConfig`].
 pub fn open_session(cfg: &TransportConfig) -> Result<zenoh::Session, TransportError> {
-    zenoh::open(cfg.zenoh_config()?).wait().map_err(TransportError::zenoh)
+    zenoh::open(cfg.zenoh_config()?)
+        .wait()
+        .map_err(TransportError::zenoh)
 }
 
 /// The key expressions of one robot instance.
@@ -119,7 +135,10 @@ pub struct Keys {
 impl Keys {
     /// Keys for `<prefix>/<id>/...`.
     pub fn new(prefix: &str, id: &str) -> Self {
-        Self { root: format!("{prefix}/{id}"), id: id.to_owned() }
+        Self {
+            root: format!("{prefix}/{id}"),
+            id: id.to_owned(),
+        }
     }
     fn k(&self, s: &str) -> String {
         format!("{}/{s}", self.root)
@@ -173,7 +192,8 @@ mod tests {
         assert_eq!(c.listen, ["tcp/127.0.0.1:7447"]);
         assert!(!c.multicast_scouting);
         assert!(toml::from_str::<TransportConfig>("listn = []").is_err());
-        let c: TransportConfig = toml::from_str("mode = \"client\"\nconnect = [\"tcp/10.0.0.2:7447\"]").unwrap();
+        let c: TransportConfig =
+            toml::from_str("mode = \"client\"\nconnect = [\"tcp/10.0.0.2:7447\"]").unwrap();
         assert_eq!(c.mode, SessionMode::Client);
         c.zenoh_config().unwrap();
         assert!(toml::from_str::<TransportConfig>("mode = \"router\"").is_err());

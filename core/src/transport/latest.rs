@@ -52,11 +52,11 @@ impl<T: Default, E> SlotQueue<T, E> {
             }
         };
         let error = fill(&mut slot).err();
-        if g.filled.len() >= self.capacity {
-            if let Some(old) = g.filled.pop_front() {
-                g.overwritten += 1;
-                g.free.push(old.value);
-            }
+        if g.filled.len() >= self.capacity
+            && let Some(old) = g.filled.pop_front()
+        {
+            g.overwritten += 1;
+            g.free.push(old.value);
         }
         g.filled.push_back(Filled { value: slot, error });
         drop(g);
@@ -75,7 +75,11 @@ impl<T: Default, E> SlotQueue<T, E> {
             if now >= deadline {
                 return None;
             }
-            g = self.cv.wait_timeout(g, deadline - now).unwrap_or_else(|p| p.into_inner()).0;
+            g = self
+                .cv
+                .wait_timeout(g, deadline - now)
+                .unwrap_or_else(|p| p.into_inner())
+                .0;
         }
         let mut newest = g.filled.pop_back()?;
         let mut skipped = 0;
@@ -89,7 +93,10 @@ impl<T: Default, E> SlotQueue<T, E> {
     }
 
     pub fn overwritten(&self) -> u64 {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner()).overwritten
+        self.inner
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .overwritten
     }
 
     pub fn close(&self) {

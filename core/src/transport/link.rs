@@ -89,7 +89,12 @@ impl BridgeLink {
     /// `schema` is given, states with another schema hash are rejected;
     /// [`BridgeLink::set_schema`] can set it later (e.g. from
     /// [`BridgeLink::bridge_info`]).
-    pub fn open(session: &zenoh::Session, keys: Keys, schema: Option<u64>, queue_len: usize) -> Result<Self, TransportError> {
+    pub fn open(
+        session: &zenoh::Session,
+        keys: Keys,
+        schema: Option<u64>,
+        queue_len: usize,
+    ) -> Result<Self, TransportError> {
         let publisher = session
             .declare_publisher(keys.command())
             .congestion_control(CongestionControl::Block)
@@ -123,7 +128,11 @@ impl BridgeLink {
                 .wait()
                 .map_err(TransportError::zenoh)?
         };
-        let token = session.liveliness().declare_token(keys.alive_controller()).wait().map_err(TransportError::zenoh)?;
+        let token = session
+            .liveliness()
+            .declare_token(keys.alive_controller())
+            .wait()
+            .map_err(TransportError::zenoh)?;
         Ok(Self {
             session: session.clone(),
             keys,
@@ -167,17 +176,24 @@ impl BridgeLink {
     /// arrived, [`TransportError::Wire`] when the newest payload was invalid
     /// or had the wrong schema (then `out` is left unspecified).
     pub fn recv_state(&mut self, out: &mut State, timeout: Duration) -> Result<(), TransportError> {
-        let (skipped, err) = self.queue.take_latest(out, timeout).ok_or(TransportError::Timeout(timeout))?;
+        let (skipped, err) = self
+            .queue
+            .take_latest(out, timeout)
+            .ok_or(TransportError::Timeout(timeout))?;
         self.stats.states_skipped += skipped as u64;
         if let Some(e) = err {
             self.stats.states_rejected += 1;
             return Err(e.into());
         }
-        if let Some(expected) = self.schema {
-            if out.schema != expected {
-                self.stats.states_rejected += 1;
-                return Err(WireError::SchemaMismatch { expected, got: out.schema }.into());
+        if let Some(expected) = self.schema
+            && out.schema != expected
+        {
+            self.stats.states_rejected += 1;
+            return Err(WireError::SchemaMismatch {
+                expected,
+                got: out.schema,
             }
+            .into());
         }
         Ok(())
     }
@@ -188,14 +204,20 @@ impl BridgeLink {
     /// one allocation on this path.
     pub fn send_command(&mut self, cmd: &Command) -> Result<(), TransportError> {
         cmd.encode_into(&mut self.cmd_buf);
-        self.publisher.put(self.cmd_buf.as_slice()).wait().map_err(TransportError::zenoh)?;
+        self.publisher
+            .put(self.cmd_buf.as_slice())
+            .wait()
+            .map_err(TransportError::zenoh)?;
         self.stats.commands_sent += 1;
         Ok(())
     }
 
     /// Counters so far.
     pub fn stats(&self) -> LinkStats {
-        LinkStats { states_received: self.received.load(Ordering::Relaxed), ..self.stats }
+        LinkStats {
+            states_received: self.received.load(Ordering::Relaxed),
+            ..self.stats
+        }
     }
 
     /// States overwritten in the queue before the controller looked at them.

@@ -24,7 +24,9 @@ mod telemetry;
 
 pub use config::{Keys, SessionMode, TransportConfig, open_session};
 pub use link::{BridgeInfo, BridgeLink, LinkStats};
-pub use services::{BridgeEvents, CmdVelSubscriber, ConfigQueryable, fetch_bridge_info, fetch_config};
+pub use services::{
+    BridgeEvents, CmdVelSubscriber, ConfigQueryable, fetch_bridge_info, fetch_config,
+};
 pub use telemetry::{TelemetryPublisher, TelemetryStats, TelemetrySubscriber};
 
 pub use zenoh;

@@ -50,7 +50,11 @@ pub struct TelemetryPublisher {
 
 impl TelemetryPublisher {
     /// Declare the publisher on `keys.telemetry()` with a queue of `depth` messages.
-    pub fn declare(session: &zenoh::Session, keys: &Keys, depth: usize) -> Result<Self, TransportError> {
+    pub fn declare(
+        session: &zenoh::Session,
+        keys: &Keys,
+        depth: usize,
+    ) -> Result<Self, TransportError> {
         let depth = depth.max(1);
         let publisher = session
             .declare_publisher(keys.telemetry())
@@ -60,7 +64,9 @@ impl TelemetryPublisher {
         let (to_worker, from_tick) = sync_channel::<Vec<u8>>(depth);
         let (to_free, free) = sync_channel::<Vec<u8>>(depth + 1);
         for _ in 0..=depth {
-            to_free.send(Vec::with_capacity(4096)).expect("pool fits its channel");
+            to_free
+                .send(Vec::with_capacity(4096))
+                .expect("pool fits its channel");
         }
         let counters = Arc::new(Counters::default());
         let c = counters.clone();
@@ -76,7 +82,13 @@ impl TelemetryPublisher {
                 }
             })
             .map_err(|e| TransportError::Zenoh(format!("spawn telemetry thread: {e}")))?;
-        Ok(Self { to_worker: Some(to_worker), free, counters, worker: Some(worker), seq: 0 })
+        Ok(Self {
+            to_worker: Some(to_worker),
+            free,
+            counters,
+            worker: Some(worker),
+            seq: 0,
+        })
     }
 
     /// Hand raw bytes, written by `fill` into a recycled buffer, to the
@@ -91,7 +103,9 @@ impl TelemetryPublisher {
         };
         buf.clear();
         fill(&mut buf);
-        let Some(tx) = &self.to_worker else { return false };
+        let Some(tx) = &self.to_worker else {
+            return false;
+        };
         match tx.try_send(buf) {
             Ok(()) => {
                 self.counters.queued.fetch_add(1, Ordering::Relaxed);
@@ -139,7 +153,11 @@ pub struct TelemetrySubscriber {
 
 impl TelemetrySubscriber {
     /// Subscribe, keeping up to `capacity` unread messages.
-    pub fn declare(session: &zenoh::Session, keys: &Keys, capacity: usize) -> Result<Self, TransportError> {
+    pub fn declare(
+        session: &zenoh::Session,
+        keys: &Keys,
+        capacity: usize,
+    ) -> Result<Self, TransportError> {
         let sub = session
             .declare_subscriber(keys.telemetry())
             .with(FifoChannel::new(capacity))
