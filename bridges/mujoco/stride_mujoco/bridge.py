@@ -51,6 +51,7 @@ class Counters:
     damping_ticks: int = 0
     watchdog_trips: int = 0
     overruns: int = 0
+    busy_s: float = 0.0  # wall time spent stepping + publishing (lockstep)
     reject_codes: dict = field(default_factory=dict)
 
 
@@ -272,11 +273,14 @@ class Bridge:
     def _run_lockstep(self) -> None:
         sim = self.sim
         cmd, rejected = self._wait_first_command()
+        clock = time.perf_counter
         while not self._stop.is_set():
+            t_busy = clock()
             applied = self._choose(float(sim.data.time), cmd, rejected)
             sim.step(applied)
             self.counters.ticks += 1
             self.publish_state()
+            self.counters.busy_s += clock() - t_busy
             if self.viewer is not None and sim.tick % max(1, int(0.02 / sim.control_dt)) == 0:
                 self.viewer.sync()
             if self._done():
@@ -331,7 +335,8 @@ class Bridge:
         self.say(
             f"stopped ({self.stop_reason or 'requested'}): {c.ticks} ticks, sim time {self.sim.data.time:.3f} s, "
             f"{c.commands} commands, {c.rejected} rejected {c.reject_codes or ''}, {c.stale} stale, {c.missed} missed, "
-            f"{c.late} late, {c.watchdog_trips} watchdog trips, {c.damping_ticks} damping ticks, {c.overruns} overruns"
+            f"{c.late} late, {c.watchdog_trips} watchdog trips, {c.damping_ticks} damping ticks, {c.overruns} overruns, "
+            f"{1e6 * c.busy_s / max(1, c.ticks):.0f} us/tick stepping+publishing"
         )
         try:
             self.event("stopped", reason=self.stop_reason, counters={k: v for k, v in vars(c).items()})

@@ -159,3 +159,50 @@ def test_realtime_mode_paces_wall_clock():
     assert ticks == sorted(ticks) and ticks[-1] == 150
     assert wall > 0.5, wall  # paced, not as fast as possible
     assert "late" in err and "overruns" in err
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_clean_exit_on_signal(sig):
+    import signal
+
+    br = BridgeProcess("--mode", "lockstep", "--control-dt", "0.002")
+    ctl = FakeController(br.endpoint, br.id)
+    try:
+        info = ctl.info()
+        ctl.policy = pd_policy(len(info["joint_names"]))
+        ctl.go_alive()
+        ctl.wait_for(lambda: len(ctl.states) > 20)
+        br.proc.send_signal(getattr(signal, sig))
+        rc, err = br.wait(timeout=20)
+    finally:
+        br.kill()
+        ctl.close()
+    assert rc == 0, err
+    assert f"stopped ({sig})" in err, err
+
+
+def test_wrong_schema_command_is_rejected_with_damping():
+    def factory(nj):
+        pd = pd_policy(nj)
+
+        def policy(st):
+            c = pd(st)
+            return c
+
+        return policy
+
+    br = BridgeProcess("--mode", "lockstep", "--control-dt", "0.002", "--duration", "0.02")
+    ctl = FakeController(br.endpoint, br.id)
+    try:
+        ctl.info()
+        ctl.schema ^= 1  # the controller believes in another joint list
+        ctl.policy = factory(2)
+        ctl.go_alive()
+        rc, err = br.wait()
+    finally:
+        br.kill()
+        ctl.close()
+    assert rc == 0, err
+    rej = [e for e in ctl.events if e["event"] == "command_rejected"]
+    assert rej and all(e["code"] == "schema_mismatch" for e in rej), ctl.events
+    assert "10 rejected" in err or "rejected {'schema_mismatch'" in err, err
