@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import struct
 import signal
 import sys
 import threading
@@ -33,11 +34,20 @@ def zenoh_config(connect: list[str], listen: list[str], mode: str = "peer", mult
 
 
 class Keys:
+    """The key space of one robot instance (docs/wire.md)."""
+
     def __init__(self, robot_id: str, prefix: str = "stride"):
         self.root = f"{prefix}/{robot_id}"
-
-    def __getattr__(self, name: str) -> str:
-        return f"{self.root}/{name.replace('__', '/')}"
+        r = self.root
+        self.state = f"{r}/state"
+        self.command = f"{r}/command"
+        self.telemetry = f"{r}/telemetry"
+        self.cmd_vel = f"{r}/cmd_vel"
+        self.config = f"{r}/config"
+        self.bridge_info = f"{r}/bridge/info"
+        self.bridge_event = f"{r}/bridge/event"
+        self.alive_bridge = f"{r}/alive/bridge"
+        self.alive_controller = f"{r}/alive/controller"
 
 
 @dataclass
@@ -99,14 +109,14 @@ class Bridge:
         self.pub_state = self.session.declare_publisher(
             k.state, congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.REAL_TIME, express=True
         )
-        self.pub_event = self.session.declare_publisher(k.bridge__event)
+        self.pub_event = self.session.declare_publisher(k.bridge_event)
         self.sub_cmd = self.session.declare_subscriber(k.command, self._on_command)
         self.info_json = json.dumps(sim.info(mode))
-        self.queryable = self.session.declare_queryable(k.bridge__info, self._on_info)
+        self.queryable = self.session.declare_queryable(k.bridge_info, self._on_info)
         self.alive_sub = self.session.liveliness().declare_subscriber(
-            k.alive__controller, self._on_controller_alive, history=True
+            k.alive_controller, self._on_controller_alive, history=True
         )
-        self.token = self.session.liveliness().declare_token(k.alive__bridge)
+        self.token = self.session.liveliness().declare_token(k.alive_bridge)
         if viewer:
             self._open_viewer()
 
@@ -118,7 +128,7 @@ class Bridge:
             pass
 
     def _on_info(self, query) -> None:
-        query.reply(self.keys.bridge__info, self.info_json)
+        query.reply(self.keys.bridge_info, self.info_json)
 
     def _on_controller_alive(self, sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
@@ -247,7 +257,7 @@ class Bridge:
                 rejected = True
                 # A rejected answer for this tick still answers it (damping).
                 try:
-                    (ans,) = wire.struct.unpack_from("<Q", raw, wire.HEADER_LEN + 8)
+                    (ans,) = struct.unpack_from("<Q", raw, wire.HEADER_LEN + 8)
                     if ans == tick:
                         return None, True
                 except Exception:

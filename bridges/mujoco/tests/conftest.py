@@ -74,13 +74,13 @@ class FakeController:
         self.answer = True
         self.pub = self.session.declare_publisher(self.keys.command, congestion_control=zenoh.CongestionControl.BLOCK)
         self.sub = self.session.declare_subscriber(self.keys.state, self._on_state)
-        self.ev = self.session.declare_subscriber(self.keys.bridge__event, self._on_event)
+        self.ev = self.session.declare_subscriber(self.keys.bridge_event, self._on_event)
         self.token = None
 
     def info(self, timeout: float = 10.0) -> dict:
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            for r in self.session.get(self.keys.bridge__info, timeout=1.0):
+            for r in self.session.get(self.keys.bridge_info, timeout=1.0):
                 if r.ok is not None:
                     info = json.loads(r.ok.payload.to_bytes())
                     self.schema = wire.schema_hash(info["joint_names"])
@@ -90,7 +90,7 @@ class FakeController:
         raise AssertionError("no bridge/info reply")
 
     def go_alive(self) -> None:
-        self.token = self.session.liveliness().declare_token(self.keys.alive__controller)
+        self.token = self.session.liveliness().declare_token(self.keys.alive_controller)
 
     def _on_event(self, sample) -> None:
         with self.cv:
