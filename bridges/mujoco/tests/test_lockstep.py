@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import BridgeProcess, FakeController, pd_policy
+from conftest import POINT_FOOT, BridgeProcess, FakeController, pd_policy
 from stride_mujoco import wire
 
 
@@ -206,3 +206,61 @@ def test_wrong_schema_command_is_rejected_with_damping():
     rej = [e for e in ctl.events if e["event"] == "command_rejected"]
     assert rej and all(e["code"] == "schema_mismatch" for e in rej), ctl.events
     assert "10 rejected" in err or "rejected {'schema_mismatch'" in err, err
+
+
+def test_realtime_counts_late_commands():
+    import re
+    import time
+
+    def factory(nj):
+        pd = pd_policy(nj)
+
+        def policy(st):
+            if st.tick % 3 == 0:
+                time.sleep(0.012)  # answer after the next period started: late
+            return pd(st)
+
+        return policy
+
+    info, ctl, rc, err = run_session(("--mode", "realtime", "--control-dt", "0.005", "--watchdog-ms", "200"),
+                                     policy_factory=factory, duration="1.5")
+    assert rc == 0, err
+    late = int(re.search(r"(\d+) late", err).group(1))
+    assert late > 10, err
+    assert any(e["event"] == "late_commands" for e in ctl.events), [e["event"] for e in ctl.events]
+
+
+@pytest.mark.skipif(not POINT_FOOT.exists(), reason="robots/point_foot not available")
+def test_point_foot_stands_under_joint_pd():
+    """The real robot folder: URDF joint order, robot.toml contacts, keyframe start."""
+    import tomllib
+
+    toml = tomllib.loads((POINT_FOOT / "robot.toml").read_text())
+
+    def factory(nj):
+        def policy(st):
+            c = wire.Command.zeros(nj)
+            c.q_des[:] = [toml["standing"]["joints"][n] for n in names]
+            c.kp[:] = [toml["joints"][n]["kp"] for n in names]
+            c.kd[:] = [toml["joints"][n]["kd"] for n in names]
+            return c
+
+        return policy
+
+    br = BridgeProcess("--mode", "lockstep", "--control-dt", "0.001", "--duration", "1.0", robot=POINT_FOOT, robot_id="pf")
+    ctl = FakeController(br.endpoint, br.id)
+    try:
+        info = ctl.info()
+        names = info["joint_names"]
+        ctl.policy = factory(len(names))
+        ctl.go_alive()
+        rc, err = br.wait()
+    finally:
+        br.kill()
+        ctl.close()
+    assert rc == 0, err
+    assert info["contact_sites"] == ["left_foot", "right_foot"]
+    last = wire.State.decode(ctl.states[-1])
+    assert last.tick == 1000
+    assert 0.6 < last.q[2] < 0.9, last.q  # still up
+    assert last.contact_active.all() and 100 < last.contact_force.sum() < 260, last.contact_force
