@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import queue
+import struct
 import signal
 import sys
 import threading
@@ -33,11 +34,20 @@ def zenoh_config(connect: list[str], listen: list[str], mode: str = "peer", mult
 
 
 class Keys:
+    """The key space of one robot instance (docs/wire.md)."""
+
     def __init__(self, robot_id: str, prefix: str = "stride"):
         self.root = f"{prefix}/{robot_id}"
-
-    def __getattr__(self, name: str) -> str:
-        return f"{self.root}/{name.replace('__', '/')}"
+        r = self.root
+        self.state = f"{r}/state"
+        self.command = f"{r}/command"
+        self.telemetry = f"{r}/telemetry"
+        self.cmd_vel = f"{r}/cmd_vel"
+        self.config = f"{r}/config"
+        self.bridge_info = f"{r}/bridge/info"
+        self.bridge_event = f"{r}/bridge/event"
+        self.alive_bridge = f"{r}/alive/bridge"
+        self.alive_controller = f"{r}/alive/controller"
 
 
 @dataclass
@@ -51,6 +61,7 @@ class Counters:
     damping_ticks: int = 0
     watchdog_trips: int = 0
     overruns: int = 0
+    busy_s: float = 0.0  # wall time spent stepping + publishing (lockstep)
     reject_codes: dict = field(default_factory=dict)
 
 
@@ -98,14 +109,14 @@ class Bridge:
         self.pub_state = self.session.declare_publisher(
             k.state, congestion_control=zenoh.CongestionControl.BLOCK, priority=zenoh.Priority.REAL_TIME, express=True
         )
-        self.pub_event = self.session.declare_publisher(k.bridge__event)
+        self.pub_event = self.session.declare_publisher(k.bridge_event)
         self.sub_cmd = self.session.declare_subscriber(k.command, self._on_command)
         self.info_json = json.dumps(sim.info(mode))
-        self.queryable = self.session.declare_queryable(k.bridge__info, self._on_info)
+        self.queryable = self.session.declare_queryable(k.bridge_info, self._on_info)
         self.alive_sub = self.session.liveliness().declare_subscriber(
-            k.alive__controller, self._on_controller_alive, history=True
+            k.alive_controller, self._on_controller_alive, history=True
         )
-        self.token = self.session.liveliness().declare_token(k.alive__bridge)
+        self.token = self.session.liveliness().declare_token(k.alive_bridge)
         if viewer:
             self._open_viewer()
 
@@ -117,7 +128,7 @@ class Bridge:
             pass
 
     def _on_info(self, query) -> None:
-        query.reply(self.keys.bridge__info, self.info_json)
+        query.reply(self.keys.bridge_info, self.info_json)
 
     def _on_controller_alive(self, sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
@@ -246,7 +257,7 @@ class Bridge:
                 rejected = True
                 # A rejected answer for this tick still answers it (damping).
                 try:
-                    (ans,) = wire.struct.unpack_from("<Q", raw, wire.HEADER_LEN + 8)
+                    (ans,) = struct.unpack_from("<Q", raw, wire.HEADER_LEN + 8)
                     if ans == tick:
                         return None, True
                 except Exception:
@@ -272,11 +283,14 @@ class Bridge:
     def _run_lockstep(self) -> None:
         sim = self.sim
         cmd, rejected = self._wait_first_command()
+        clock = time.perf_counter
         while not self._stop.is_set():
+            t_busy = clock()
             applied = self._choose(float(sim.data.time), cmd, rejected)
             sim.step(applied)
             self.counters.ticks += 1
             self.publish_state()
+            self.counters.busy_s += clock() - t_busy
             if self.viewer is not None and sim.tick % max(1, int(0.02 / sim.control_dt)) == 0:
                 self.viewer.sync()
             if self._done():
@@ -331,7 +345,8 @@ class Bridge:
         self.say(
             f"stopped ({self.stop_reason or 'requested'}): {c.ticks} ticks, sim time {self.sim.data.time:.3f} s, "
             f"{c.commands} commands, {c.rejected} rejected {c.reject_codes or ''}, {c.stale} stale, {c.missed} missed, "
-            f"{c.late} late, {c.watchdog_trips} watchdog trips, {c.damping_ticks} damping ticks, {c.overruns} overruns"
+            f"{c.late} late, {c.watchdog_trips} watchdog trips, {c.damping_ticks} damping ticks, {c.overruns} overruns, "
+            f"{1e6 * c.busy_s / max(1, c.ticks):.0f} us/tick stepping+publishing"
         )
         try:
             self.event("stopped", reason=self.stop_reason, counters={k: v for k, v in vars(c).items()})
