@@ -1,0 +1,546 @@
+//! # `dcm_planner`: DCM step planner with step location **and** timing adaptation
+//!
+//! A stride planner stage (`NAME = "dcm_planner"`, `KIND = planner`) after
+//! Khadiv, Herzog, Moosavian, Righetti, *Step timing adjustment: a step toward
+//! generating robust gaits* (Humanoids 2016) and *Walking control based on step
+//! timing adaptation* (T-RO 2020), as summarised on the seed's slides
+//! "Walking Motion Planner – Step Timing Adjustment (1)–(3)".
+//!
+//! ## Model
+//! LIPM with `ω₀ = √(g/z_c)`; DCM `ξ = c + ċ/ω₀`; during a step on stance foot
+//! `u₀` (point foot = CoP), `ξ(t) = u₀ + (ξ₀ − u₀)e^{ω₀t}`. Hence the DCM at the end
+//! of the step is `ξ(T) = u₀ + (ξ_meas − u₀) e^{−ω₀t} τ` with `τ = e^{ω₀T}`, and the
+//! DCM offset `b = ξ(T) − u_next` gives the QP equality `u + b − τ(ξ_meas − u₀)e^{−ω₀t} = 0`.
+//!
+//! ## Nominal values (seed slide (1))
+//! `B_l = max(L_min/|v_x|, W_min/|v_y|, T_min)`, `B_u = min(L_max/|v_x|, W_max/|v_y|, T_nom_max)`
+//! (each velocity term dropped on its own when that velocity is zero), `T_nom = (B_l+B_u)/2`,
+//! `L_nom = v_x T_nom`, `W_nom = v_y T_nom`, `b_x,nom = L_nom/(e^{ω₀T_nom} − 1)`,
+//! `b_y,nom = σ l_p/(1 + e^{ω₀T_nom}) − W_nom/(1 − e^{ω₀T_nom})` with
+//! **σ = (−1)ⁿ = +1 on left stance, −1 on right stance** (derived in [`nominal::Side::sigma`]).
+//! `T_nom_max` is the seed's `T_max` in `B_u`; it is a separate parameter here so that the
+//! default nominal step time (0.275 s) sits inside the adaptation range 0.2–0.5 s.
+//!
+//! ## Per tick
+//! The QP of [`step_qp`] (7 variables, 2 equalities, 2 inequality rows, bounds) over the next step,
+//! τ and b, in the heading frame relative to the stance foot. When it fails (or the state is not
+//! finite) the planner keeps the last solution of this step, or the nominal values at the step's
+//! start, and counts `qp_failures`.
+//!
+//! Phases (from `ctx.operator.phase`): `Stand` → double support, CoM reference above the feet
+//! midpoint (a stepping robot finishes its current step first); `StepInPlace` → stepping with
+//! v = 0; `Walk` → `ctx.operator.velocity = [v_x, v_y, yaw_rate]` in the heading frame, the yaw
+//! rate integrated into a heading ψ that orients the foot placement frame and the base reference.
+//!
+//! Touchdown: at the adapted time (`t + dt/2 ≥ T`), or early (`early_touchdown`) after half the
+//! planned swing when the swing foot is within `touchdown_height` of its landing height while
+//! moving down, or the state reports that contact active. The new stance foot is latched where the
+//! foot actually is.
+//!
+//! ## CoM reference (what the balance stage tracks)
+//! Stand: `(midpoint_xy, z_ground + z_c)`, zero velocity/acceleration. Stepping: the point foot
+//! cannot shift its CoP, so the xy CoM is steered by the steps alone; the reference is the
+//! LIPM *at the measured state*: `c_ref,xy = c_xy`, `ċ_ref,xy = ċ_xy`,
+//! `c̈_ref,xy = ω₀²(c_xy − u₀)` (what the LIPM does with the CoP at the stance foot), z held at
+//! `z_ground + z_c` with zero vertical velocity. The balance stage thus gets no xy PD error to
+//! fight and a feed-forward consistent with the planner's model.
+//!
+//! ## Parameters (TOML, all optional; defaults suit `robots/point_foot`)
+//! ```toml
+//! [stages.params]
+//! # com_height = 0.70      # z_c [m]; default: standing CoM height above the ground
+//! # omega = 3.8            # ω₀ [1/s]; default √(g/z_c)
+//! gravity = 9.81
+//! t_min = 0.2              # step duration bounds of the QP [s]
+//! t_max = 0.5
+//! t_nom_max = 0.35         # B_u's T term (seed: T_max) → T_nom = 0.275 s at v = 0
+//! l_min = -0.5             # step length bounds, heading x [m]
+//! l_max = 0.5
+//! w_min = -0.1             # outward step-width deviation from l_p [m]
+//! w_max = 0.3
+//! # l_p = 0.21             # nominal step width [m]; default: feet spacing at standing
+//! foot_radius = 0.032      # landing height above the ground [m]
+//! ground_height = 0.0
+//! adapt_timing = true      # false: τ fixed at τ_nom
+//! backend = "active_set"   # or "clarabel" (allocates per solve)
+//! t_margin = 0.001         # ε of τ ≥ e^{ω₀ max(T_min, t+ε)} [s] (capped at dt)
+//! early_touchdown = true
+//! touchdown_height = 0.005 # [m] above the landing height
+//! left_contact = "left_foot"
+//! right_contact = "right_foot"
+//! first_stance = "right"   # which foot stays down for the first step
+//! [stages.params.weights]
+//! step = [1.0, 1.0]
+//! tau = 0.01
+//! offset = [1000.0, 1000.0]
+//! slack = [1.0e6, 1.0e6]
+//! ```
+//!
+//! `process` allocates nothing with the `active_set` backend and never panics on bad numbers:
+//! non-finite inputs take the fallback path.
+
+pub mod nominal;
+pub mod step_qp;
+
+use nominal::{Gait, Nominal, Side};
+use serde::Deserialize;
+use step_qp::{StepInputs, StepQp, StepSolution, Weights};
+use stride_core::config::ConfigError;
+use stride_core::control::{ControlFrame, Params, Phase, RobotDynamics, Stage, StageError, StageKind, StagePlugin, TickContext};
+use stride_core::nalgebra::{DVector, Matrix3, Vector3};
+use stride_core::qp::QpBackend;
+use stride_core::robot::Robot;
+
+/// First stance foot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FirstStance {
+    Left,
+    Right,
+}
+
+/// TOML parameters (see the crate docs for the example with defaults).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DcmPlannerParams {
+    pub com_height: Option<f64>,
+    pub omega: Option<f64>,
+    pub gravity: f64,
+    pub t_min: f64,
+    pub t_max: f64,
+    pub t_nom_max: f64,
+    pub l_min: f64,
+    pub l_max: f64,
+    pub w_min: f64,
+    pub w_max: f64,
+    pub l_p: Option<f64>,
+    pub foot_radius: f64,
+    pub ground_height: f64,
+    pub weights: Weights,
+    pub adapt_timing: bool,
+    pub backend: QpBackend,
+    pub t_margin: f64,
+    pub early_touchdown: bool,
+    pub touchdown_height: f64,
+    pub left_contact: String,
+    pub right_contact: String,
+    pub first_stance: FirstStance,
+}
+
+impl Default for DcmPlannerParams {
+    fn default() -> Self {
+        DcmPlannerParams {
+            com_height: None,
+            omega: None,
+            gravity: 9.81,
+            t_min: 0.2,
+            t_max: 0.5,
+            t_nom_max: 0.35,
+            l_min: -0.5,
+            l_max: 0.5,
+            w_min: -0.1,
+            w_max: 0.3,
+            l_p: None,
+            foot_radius: 0.032,
+            ground_height: 0.0,
+            weights: Weights::default(),
+            adapt_timing: true,
+            backend: QpBackend::ActiveSet,
+            t_margin: 0.001,
+            early_touchdown: true,
+            touchdown_height: 0.005,
+            left_contact: "left_foot".into(),
+            right_contact: "right_foot".into(),
+            first_stance: FirstStance::Right,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    Double,
+    Single,
+}
+
+/// The planner stage.
+pub struct DcmPlanner {
+    pub gait: Gait,
+    /// CoM height above the ground z_c [m].
+    pub z_c: f64,
+    params: DcmPlannerParams,
+    /// Contact indices of the left and right foot.
+    idx: [usize; 2],
+    qp: StepQp,
+    mode: Mode,
+    initialized: bool,
+    /// Latched foot positions (the stance foot's, and both in double support).
+    feet: [Vector3<f64>; 2],
+    stance: Side,
+    t_touchdown: f64,
+    heading: f64,
+    steps: u64,
+    /// Solution used this step (from the QP or the fallback) and whether it came from this step.
+    solution: StepSolution,
+    solution_valid: bool,
+    step_nominal: Nominal,
+    last_xi: Vector3<f64>,
+    qp_failures: u64,
+    early_touchdowns: u64,
+    /// Last QP's inputs (for tests and telemetry).
+    pub last_inputs: Option<StepInputs>,
+}
+
+fn yaw_of(r: &Matrix3<f64>) -> f64 {
+    r[(1, 0)].atan2(r[(0, 0)])
+}
+
+fn rz(yaw: f64) -> Matrix3<f64> {
+    let (s, c) = yaw.sin_cos();
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+fn finite3(v: &Vector3<f64>) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+impl DcmPlanner {
+    /// Builds the planner from parsed parameters (what `create` does after parsing).
+    pub fn from_params(p: DcmPlannerParams, robot: &Robot) -> Result<Self, String> {
+        let find = |name: &str| {
+            robot.contacts.iter().position(|c| c.name == name).ok_or_else(|| {
+                let names: Vec<&str> = robot.contacts.iter().map(|c| c.name.as_str()).collect();
+                format!("robot `{}` has no contact `{name}` (contacts: {})", robot.name, names.join(", "))
+            })
+        };
+        let idx = [find(&p.left_contact)?, find(&p.right_contact)?];
+        // Standing geometry: CoM height and feet spacing from FK at the standing posture.
+        let mut dynm = RobotDynamics::new(robot);
+        dynm.update(robot, &robot.standing_q, &DVector::zeros(robot.model.nv));
+        let lf = dynm.contact_points[idx[0]].position;
+        let rf = dynm.contact_points[idx[1]].position;
+        let ground = 0.5 * (lf.z + rf.z) - p.foot_radius;
+        let z_c = p.com_height.unwrap_or(dynm.data.com.z - ground);
+        let l_p = p.l_p.unwrap_or(((lf - rf).xy()).norm());
+        let omega = p.omega.unwrap_or((p.gravity / z_c).sqrt());
+        let checks: [(&str, bool); 8] = [
+            ("com_height", z_c.is_finite() && z_c > 0.05),
+            ("omega", omega.is_finite() && omega > 0.0),
+            ("t_min", p.t_min.is_finite() && p.t_min > 0.0),
+            ("t_max", p.t_max.is_finite() && p.t_max > p.t_min),
+            ("t_nom_max", p.t_nom_max.is_finite() && p.t_nom_max >= p.t_min && p.t_nom_max <= p.t_max),
+            ("l_max", p.l_min.is_finite() && p.l_max.is_finite() && p.l_min < p.l_max),
+            ("w_max", p.w_min.is_finite() && p.w_max.is_finite() && p.w_min < p.w_max && l_p + p.w_min > 0.0),
+            ("weights", {
+                let w = &p.weights;
+                w.step.iter().chain(w.offset.iter()).chain(w.slack.iter()).chain([w.tau].iter()).all(|x| x.is_finite() && *x > 0.0)
+            }),
+        ];
+        for (key, ok) in checks {
+            if !ok {
+                return Err(format!("invalid `{key}` (needs 0 < t_min < t_max, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"));
+            }
+        }
+        let gait = Gait { omega, t_min: p.t_min, t_max: p.t_max, t_nom_max: p.t_nom_max, l_min: p.l_min, l_max: p.l_max, w_min: p.w_min, w_max: p.w_max, l_p };
+        let stance = match p.first_stance {
+            FirstStance::Left => Side::Left,
+            FirstStance::Right => Side::Right,
+        };
+        let nom = gait.nominal([0.0, 0.0], stance);
+        Ok(DcmPlanner {
+            gait,
+            z_c,
+            qp: StepQp::new(p.backend, p.weights),
+            params: p,
+            idx,
+            mode: Mode::Double,
+            initialized: false,
+            feet: [lf, rf],
+            stance,
+            t_touchdown: 0.0,
+            heading: 0.0,
+            steps: 0,
+            solution: StepSolution::from_nominal(&nom),
+            solution_valid: false,
+            step_nominal: nom,
+            last_xi: Vector3::zeros(),
+            qp_failures: 0,
+            early_touchdowns: 0,
+            last_inputs: None,
+        })
+    }
+
+    pub fn params(&self) -> &DcmPlannerParams {
+        &self.params
+    }
+
+    fn side_index(&self, s: Side) -> usize {
+        match s {
+            Side::Left => self.idx[0],
+            Side::Right => self.idx[1],
+        }
+    }
+
+    fn feet_slot(s: Side) -> usize {
+        match s {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+
+    /// Heading-frame QP inputs for the current step at time `t` since touchdown.
+    pub fn inputs(&self, v: [f64; 2], xi: &Vector3<f64>, t: f64, dt: f64) -> StepInputs {
+        let g = &self.gait;
+        let nominal = g.nominal(v, self.stance);
+        let u0 = self.feet[Self::feet_slot(self.stance)];
+        let d = xi - u0;
+        let (s, c) = self.heading.sin_cos();
+        // World → heading: Rᵀ d.
+        let dh = [c * d.x + s * d.y, -s * d.x + c * d.y];
+        let decay = (-g.omega * t).exp();
+        let alpha = [dh[0] * decay, dh[1] * decay];
+        let eps = self.params.t_margin.min(dt.max(0.0));
+        let tau_max = (g.omega * g.t_max).exp();
+        let tau_min = (g.omega * g.t_min.max(t + eps)).exp().min(tau_max);
+        let tau_bounds = if self.params.adapt_timing {
+            [tau_min, tau_max]
+        } else {
+            [nominal.tau, nominal.tau]
+        };
+        StepInputs { nominal, alpha, u_bounds: g.step_bounds(self.stance), b_bounds: g.offset_bounds(self.stance), tau_bounds }
+    }
+
+    fn begin_step(&mut self, time: f64, v: [f64; 2]) {
+        self.t_touchdown = time;
+        self.step_nominal = self.gait.nominal(v, self.stance);
+        self.solution = StepSolution::from_nominal(&self.step_nominal);
+        self.solution_valid = false;
+    }
+
+    /// Planned step duration T = ln τ / ω₀ of the current solution.
+    pub fn step_duration(&self) -> f64 {
+        self.solution.tau.ln() / self.gait.omega
+    }
+
+    pub fn solution(&self) -> StepSolution {
+        self.solution
+    }
+
+    pub fn stance(&self) -> Option<Side> {
+        (self.mode == Mode::Single).then_some(self.stance)
+    }
+
+    /// World landing point of the swing foot for the current solution.
+    pub fn landing_point(&self) -> Vector3<f64> {
+        let u0 = self.feet[Self::feet_slot(self.stance)];
+        let (s, c) = self.heading.sin_cos();
+        let u = self.solution.u;
+        Vector3::new(u0.x + c * u[0] - s * u[1], u0.y + s * u[0] + c * u[1], self.params.ground_height + self.params.foot_radius)
+    }
+
+    /// Solves this tick's QP, or falls back (counted).
+    fn plan_step(&mut self, v: [f64; 2], xi: &Vector3<f64>, xi_ok: bool, t: f64, dt: f64) {
+        if xi_ok {
+            let inp = self.inputs(v, xi, t, dt);
+            self.last_inputs = Some(inp);
+            match self.qp.solve(&inp) {
+                Ok(sol) => {
+                    self.solution = sol;
+                    self.solution_valid = true;
+                    return;
+                }
+                Err(_) => {}
+            }
+        }
+        self.qp_failures += 1;
+        if !self.solution_valid {
+            // Nominal of this step, τ kept feasible in time.
+            let mut s = StepSolution::from_nominal(&self.step_nominal);
+            let tau_t = (self.gait.omega * (t + dt.max(0.0))).exp();
+            if s.tau < tau_t {
+                s.tau = tau_t;
+            }
+            self.solution = s;
+        }
+    }
+}
+
+/// The parameters `process` reads, copied out so `self` stays free to mutate.
+struct TickParams {
+    first_stance: FirstStance,
+    early_touchdown: bool,
+    touchdown_height: f64,
+    ground_height: f64,
+    foot_radius: f64,
+}
+
+impl Stage for DcmPlanner {
+    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+        let dynm = ctx.dynamics;
+        let p = TickParams {
+            first_stance: self.params.first_stance,
+            early_touchdown: self.params.early_touchdown,
+            touchdown_height: self.params.touchdown_height,
+            ground_height: self.params.ground_height,
+            foot_radius: self.params.foot_radius,
+        };
+        let (il, ir) = (self.idx[0], self.idx[1]);
+        if il >= dynm.contact_points.len() || ir >= dynm.contact_points.len() || frame.plan.contacts.len() < dynm.contact_points.len() {
+            return Err(StageError::new("dcm_planner: contact count differs from the robot it was created for"));
+        }
+        let foot = [dynm.contact_points[il].position, dynm.contact_points[ir].position];
+        let feet_ok = finite3(&foot[0]) && finite3(&foot[1]);
+        let c = dynm.data.com;
+        let vc = dynm.data.vcom;
+        let omega = self.gait.omega;
+        let xi_meas = c + vc / omega;
+        let xi_ok = finite3(&xi_meas);
+        let xi = if xi_ok { xi_meas } else { self.last_xi };
+        if xi_ok {
+            self.last_xi = xi_meas;
+        }
+        let time = if ctx.time.is_finite() { ctx.time } else { self.t_touchdown };
+        let dt = if ctx.dt.is_finite() && ctx.dt > 0.0 { ctx.dt } else { 0.0 };
+        if !self.initialized {
+            if feet_ok {
+                self.feet = foot;
+            }
+            let r = &dynm.data.o_m_i.get(1).map(|m| m.rotation).unwrap_or_else(Matrix3::identity);
+            let yaw = yaw_of(r);
+            self.heading = if yaw.is_finite() { yaw } else { 0.0 };
+            self.initialized = true;
+        }
+        let phase = ctx.operator.phase;
+        let cmd = ctx.operator.velocity;
+        let sane = |x: f64| if x.is_finite() { x } else { 0.0 };
+        let (v, yaw_rate) = match phase {
+            Phase::Walk => ([sane(cmd[0]), sane(cmd[1])], sane(cmd[2])),
+            _ => ([0.0, 0.0], 0.0),
+        };
+        self.heading += yaw_rate * dt;
+        if self.heading.abs() > std::f64::consts::PI {
+            self.heading = (self.heading + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+        }
+
+        // --- mode transitions ---
+        match self.mode {
+            Mode::Double => {
+                if phase != Phase::Stand {
+                    if feet_ok {
+                        self.feet = foot;
+                    }
+                    self.stance = match p.first_stance {
+                        FirstStance::Left => Side::Left,
+                        FirstStance::Right => Side::Right,
+                    };
+                    self.mode = Mode::Single;
+                    self.begin_step(time, v);
+                }
+            }
+            Mode::Single => {
+                let t = time - self.t_touchdown;
+                let t_plan = self.step_duration();
+                let swing_idx = self.side_index(self.stance.other());
+                let mut touchdown = t + 0.5 * dt >= t_plan;
+                if !touchdown && p.early_touchdown && t > 0.5 * t_plan {
+                    let sf = dynm.contact_points[swing_idx].position;
+                    let land_z = p.ground_height + p.foot_radius;
+                    let vz = dynm
+                        .contact_jacobians
+                        .get(swing_idx)
+                        .filter(|j| j.ncols() == ctx.v.len())
+                        .map(|j| (0..j.ncols()).map(|k| j[(2, k)] * ctx.v[k]).sum::<f64>())
+                        .unwrap_or(0.0);
+                    let low = sf.z.is_finite() && sf.z - land_z < p.touchdown_height && vz <= 0.0;
+                    let flagged = ctx.state.contacts.get(swing_idx).is_some_and(|k| k.active);
+                    if low || flagged {
+                        touchdown = true;
+                        self.early_touchdowns += 1;
+                    }
+                }
+                if touchdown {
+                    self.steps += 1;
+                    let new_stance = self.stance.other();
+                    let slot = Self::feet_slot(new_stance);
+                    let planned = self.landing_point();
+                    let sf = foot[slot];
+                    self.feet[slot] = if finite3(&sf) { sf } else { planned };
+                    if phase == Phase::Stand {
+                        self.mode = Mode::Double;
+                        if feet_ok {
+                            self.feet = foot;
+                        }
+                    } else {
+                        self.stance = new_stance;
+                        self.begin_step(time, v);
+                    }
+                }
+            }
+        }
+
+        // --- plan and outputs ---
+        let plan = &mut frame.plan;
+        plan.phase = phase;
+        let ground = p.ground_height;
+        let zc = ground + self.z_c;
+        for cp in plan.contacts.iter_mut() {
+            *cp = stride_core::control::ContactPlan { stance: true, target: Vector3::zeros(), swing_elapsed: 0.0, swing_duration: 0.0 };
+        }
+        plan.base_rotation = rz(self.heading);
+        plan.base_angular_velocity = Vector3::new(0.0, 0.0, yaw_rate);
+        plan.steps = self.steps;
+        plan.dcm = xi;
+        match self.mode {
+            Mode::Double => {
+                plan.contacts[il].target = self.feet[0];
+                plan.contacts[ir].target = self.feet[1];
+                let mid = 0.5 * (self.feet[0] + self.feet[1]);
+                plan.com = Vector3::new(mid.x, mid.y, zc);
+                plan.com_velocity = Vector3::zeros();
+                plan.com_acceleration = Vector3::zeros();
+                plan.dcm_offset = Vector3::zeros();
+                plan.step_duration = 0.0;
+                plan.step_elapsed = 0.0;
+            }
+            Mode::Single => {
+                let t = (time - self.t_touchdown).max(0.0);
+                self.plan_step(v, &xi, xi_ok, t, dt);
+                let t_step = self.step_duration();
+                let (si, wi) = (self.side_index(self.stance), self.side_index(self.stance.other()));
+                let u0 = self.feet[Self::feet_slot(self.stance)];
+                plan.contacts[si].target = u0;
+                plan.contacts[wi] = stride_core::control::ContactPlan { stance: false, target: self.landing_point(), swing_elapsed: t, swing_duration: t_step };
+                let (s, cth) = self.heading.sin_cos();
+                let b = self.solution.b;
+                plan.dcm_offset = Vector3::new(cth * b[0] - s * b[1], s * b[0] + cth * b[1], 0.0);
+                if finite3(&c) && finite3(&vc) {
+                    plan.com = Vector3::new(c.x, c.y, zc);
+                    plan.com_velocity = Vector3::new(vc.x, vc.y, 0.0);
+                    plan.com_acceleration = Vector3::new(omega * omega * (c.x - u0.x), omega * omega * (c.y - u0.y), 0.0);
+                } else {
+                    plan.com = Vector3::new(u0.x, u0.y, zc);
+                    plan.com_velocity = Vector3::zeros();
+                    plan.com_acceleration = Vector3::zeros();
+                }
+                plan.step_duration = t_step;
+                plan.step_elapsed = t;
+            }
+        }
+        Ok(())
+    }
+
+    fn counters(&self) -> Vec<(&'static str, f64)> {
+        vec![("qp_failures", self.qp_failures as f64), ("steps", self.steps as f64), ("early_touchdowns", self.early_touchdowns as f64)]
+    }
+}
+
+impl StagePlugin for DcmPlanner {
+    const NAME: &'static str = "dcm_planner";
+    const KIND: StageKind = StageKind::Planner;
+    fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
+        let p: DcmPlannerParams = params.parse()?;
+        DcmPlanner::from_params(p, robot).map_err(|m| params.error(params.key, m))
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,529 @@
+use super::*;
+use std::path::{Path, PathBuf};
+use stride_core::control::OperatorCommand;
+use stride_core::wire::State;
+
+fn robot() -> Robot {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../robots/point_foot");
+    Robot::load(&dir).expect("point_foot robot")
+}
+
+fn planner(robot: &Robot, f: impl FnOnce(&mut DcmPlannerParams)) -> DcmPlanner {
+    let mut p = DcmPlannerParams::default();
+    f(&mut p);
+    DcmPlanner::from_params(p, robot).unwrap()
+}
+
+fn gait() -> Gait {
+    Gait { omega: 3.8, t_min: 0.2, t_max: 0.5, t_nom_max: 0.35, l_min: -0.5, l_max: 0.5, w_min: -0.1, w_max: 0.3, l_p: 0.21 }
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
+// ---------------------------------------------------------------- nominal values
+
+#[test]
+fn nominal_zero_velocity() {
+    let g = gait();
+    for side in [Side::Left, Side::Right] {
+        let n = g.nominal([0.0, 0.0], side);
+        assert!(close(n.t, 0.275, 1e-12), "{n:?}");
+        let tau = (3.8f64 * 0.275).exp();
+        assert!(close(n.tau, tau, 1e-12));
+        assert_eq!((n.l, n.w), (0.0, 0.0));
+        assert!(close(n.b[0], 0.0, 1e-15));
+        let sigma = if side == Side::Left { 1.0 } else { -1.0 };
+        assert!(close(n.b[1], sigma * 0.21 / (1.0 + tau), 1e-12));
+        assert!(close(n.u[1], -sigma * 0.21, 1e-15));
+    }
+    // Left stance ends with the DCM inside (left of) the new right foot.
+    assert!(g.nominal([0.0, 0.0], Side::Left).b[1] > 0.0);
+    assert!(g.nominal([0.0, 0.0], Side::Right).b[1] < 0.0);
+}
+
+#[test]
+fn nominal_forward_velocities_hand_computed() {
+    let g = gait();
+    // v_x = 1: B_l = max(−0.5, 0.2) = 0.2, B_u = min(0.5, 0.35) = 0.35.
+    let n = g.nominal([1.0, 0.0], Side::Right);
+    assert!(close(n.t, 0.275, 1e-12));
+    assert!(close(n.l, 0.275, 1e-12));
+    assert!(close(n.b[0], 0.275 / ((3.8f64 * 0.275).exp() - 1.0), 1e-12));
+    // v_x = 2: B_u = min(0.25, 0.35) = 0.25 → T = 0.225, L = 0.45 ≤ L_max, with v_y = 0
+    // dropped on its own (dropping both would give T = 0.275, L = 0.55 > L_max).
+    let n = g.nominal([2.0, 0.0], Side::Left);
+    assert!(close(n.t, 0.225, 1e-12), "{n:?}");
+    assert!(close(n.l, 0.45, 1e-12));
+    assert!(n.l <= g.l_max);
+    // v_x = −2: symmetric bounds, L = −0.45.
+    let n = g.nominal([-2.0, 0.0], Side::Left);
+    assert!(close(n.l, -0.45, 1e-12));
+}
+
+#[test]
+fn nominal_lateral_velocity_hand_computed() {
+    let g = gait();
+    // v_y = 2: B_l = max(−0.05, 0.2) = 0.2, B_u = min(0.15, 0.35) = 0.15 → window crossed, T = 0.175.
+    // v_y = 0.5: B_u = min(0.6, 0.35) → T = 0.275, W = 0.1375; v_x = 0 dropped.
+    for side in [Side::Left, Side::Right] {
+        let n = g.nominal([0.0, 0.5], side);
+        let tau = (3.8f64 * 0.275).exp();
+        assert!(close(n.t, 0.275, 1e-12));
+        assert!(close(n.w, 0.1375, 1e-12));
+        let sigma = side.sigma();
+        assert!(close(n.b[1], sigma * 0.21 / (1.0 + tau) - 0.1375 / (1.0 - tau), 1e-12));
+        assert!(close(n.u[1], -sigma * 0.21 + 0.1375, 1e-12));
+        assert_eq!(n.b[0], 0.0);
+    }
+    let n = g.nominal([0.0, 2.0], Side::Left);
+    assert!(close(n.t, 0.175, 1e-12));
+}
+
+/// The nominal offsets are periodic under the LIPM: simulating the DCM through
+/// one step from the previous step's nominal offset ends at this step's nominal
+/// offset (x and y, both stance sides, several velocities). This is what fixes the
+/// sign of the (−1)ⁿ l_p term.
+#[test]
+fn nominal_offsets_are_lipm_periodic_both_sides() {
+    let g = gait();
+    for v in [[0.0, 0.0], [0.4, 0.0], [0.0, 0.3], [-0.3, -0.2], [0.8, 0.25]] {
+        for side in [Side::Left, Side::Right] {
+            let prev = g.nominal(v, side.other());
+            let cur = g.nominal(v, side);
+            // ξ at touchdown on the current stance foot p: ξ₀ = p + b_prev; integrate ξ̇ = ω(ξ − p) for T.
+            let mut xi = [prev.b[0], prev.b[1]]; // relative to p
+            let steps = 20000;
+            let h = cur.t / steps as f64;
+            for _ in 0..steps {
+                // exact per-substep propagation
+                xi[0] *= (g.omega * h).exp();
+                xi[1] *= (g.omega * h).exp();
+            }
+            let end_offset = [xi[0] - cur.u[0], xi[1] - cur.u[1]];
+            assert!(close(end_offset[0], cur.b[0], 1e-9), "{v:?} {side:?}: {end_offset:?} vs {:?}", cur.b);
+            assert!(close(end_offset[1], cur.b[1], 1e-9), "{v:?} {side:?}: {end_offset:?} vs {:?}", cur.b);
+            // The flipped sign is not periodic (unless l_p = 0).
+            let wrong = -side.sigma() * g.l_p / (1.0 + cur.tau) - cur.w / (1.0 - cur.tau);
+            assert!((end_offset[1] - wrong).abs() > 1e-3);
+        }
+    }
+}
+
+#[test]
+fn offset_bounds_contain_nominals() {
+    let g = gait();
+    for side in [Side::Left, Side::Right] {
+        let (bx, by) = g.offset_bounds(side);
+        let (ux, uy) = g.step_bounds(side);
+        for v in [[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 0.3], [0.0, -0.3]] {
+            let n = g.nominal(v, side);
+            assert!(bx[0] <= n.b[0] && n.b[0] <= bx[1], "{side:?} {v:?} {bx:?} {n:?}");
+            assert!(by[0] <= n.b[1] && n.b[1] <= by[1], "{side:?} {v:?} {by:?} {n:?}");
+            assert!(ux[0] <= n.u[0] && n.u[0] <= ux[1]);
+            if v[1] == 0.0 {
+                assert!(uy[0] <= n.u[1] && n.u[1] <= uy[1], "{side:?} {uy:?} {n:?}");
+            }
+        }
+    }
+    // Left stance: the right foot lands to the right, at 0.11 … 0.51 m.
+    assert_eq!(g.step_bounds(Side::Left).1, [-0.51, -0.21 + 0.1]);
+}
+
+// ---------------------------------------------------------------- the QP
+
+/// ξ (world) on which the nominal step satisfies the DCM equality at time t.
+fn undisturbed_xi(pl: &DcmPlanner, v: [f64; 2], t: f64) -> Vector3<f64> {
+    let n = pl.gait.nominal(v, pl.stance);
+    let u0 = pl.feet[DcmPlanner::feet_slot(pl.stance)];
+    let k = (pl.gait.omega * t).exp() / n.tau;
+    Vector3::new(u0.x + (n.u[0] + n.b[0]) * k, u0.y + (n.u[1] + n.b[1]) * k, 0.7)
+}
+
+fn check_solution(inp: &StepInputs, s: &StepSolution) {
+    for k in 0..2 {
+        let r = s.u[k] + s.b[k] - s.tau * inp.alpha[k];
+        assert!(r.abs() < 1e-9, "equality {k}: {r}");
+    }
+    let (ux, uy) = inp.u_bounds;
+    let tol = 1e-9;
+    assert!(s.u[0] >= ux[0] - tol && s.u[0] <= ux[1] + tol, "{s:?}");
+    assert!(s.u[1] >= uy[0] - tol && s.u[1] <= uy[1] + tol, "{s:?}");
+    assert!(s.tau >= inp.tau_bounds[0] * (1.0 - 1e-12) && s.tau <= inp.tau_bounds[1] * (1.0 + 1e-12), "{s:?} {:?}", inp.tau_bounds);
+    let (bx, by) = inp.b_bounds;
+    assert!(s.b[0] + s.slack[0] >= bx[0] - tol && s.b[0] + s.slack[0] <= bx[1] + tol);
+    assert!(s.b[1] + s.slack[1] >= by[0] - tol && s.b[1] + s.slack[1] <= by[1] + tol);
+}
+
+#[test]
+fn undisturbed_solution_is_nominal() {
+    let r = robot();
+    for backend in [QpBackend::ActiveSet, QpBackend::Clarabel] {
+        for side in [Side::Left, Side::Right] {
+            for v in [[0.0, 0.0], [0.5, 0.0], [0.3, -0.2]] {
+                let mut pl = planner(&r, |p| p.backend = backend);
+                pl.stance = side;
+                for t in [0.0, 0.05, 0.15] {
+                    let xi = undisturbed_xi(&pl, v, t);
+                    let inp = pl.inputs(v, &xi, t, 0.001);
+                    let s = pl.qp.solve(&inp).unwrap();
+                    check_solution(&inp, &s);
+                    let n = inp.nominal;
+                    let tol = if backend == QpBackend::Clarabel { 1e-6 } else { 1e-9 };
+                    assert!(close(s.tau, n.tau, tol * 10.0), "{backend:?} {side:?} {v:?} {t}: {s:?} vs {n:?}");
+                    for k in 0..2 {
+                        assert!(close(s.u[k], n.u[k], tol), "{s:?} vs {n:?}");
+                        assert!(close(s.b[k], n.b[k], tol), "{s:?} vs {n:?}");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn solutions_satisfy_equality_and_bounds_on_many_states() {
+    let r = robot();
+    let mut pl = planner(&r, |_| {});
+    let mut rng = stride_core::qp::testing::SplitMix64::new(7);
+    for i in 0..500 {
+        pl.stance = if i % 2 == 0 { Side::Left } else { Side::Right };
+        pl.heading = rng.uniform(-3.0, 3.0);
+        let v = [rng.uniform(-1.0, 1.0), rng.uniform(-0.3, 0.3)];
+        let t = rng.uniform(0.0, 0.6);
+        let u0 = pl.feet[DcmPlanner::feet_slot(pl.stance)];
+        let xi = Vector3::new(u0.x + rng.uniform(-0.5, 0.5), u0.y + rng.uniform(-0.5, 0.5), 0.7);
+        let inp = pl.inputs(v, &xi, t, 0.001);
+        let s = pl.qp.solve(&inp).unwrap_or_else(|e| panic!("case {i}: {e}"));
+        check_solution(&inp, &s);
+    }
+}
+
+#[test]
+fn push_forward_steps_farther_and_sooner() {
+    let r = robot();
+    let v = [0.0, 0.0];
+    let t = 0.05;
+    let mut adapt = planner(&r, |_| {});
+    adapt.stance = Side::Left;
+    let mut fixed = planner(&r, |p| p.adapt_timing = false);
+    fixed.stance = Side::Left;
+    let push = Vector3::new(0.08, 0.0, 0.0); // DCM displaced 8 cm forward
+    let xi = undisturbed_xi(&adapt, v, t) + push;
+    let ia = adapt.inputs(v, &xi, t, 0.001);
+    let sa = adapt.qp.solve(&ia).unwrap();
+    let inf = fixed.inputs(v, &xi, t, 0.001);
+    let sf = fixed.qp.solve(&inf).unwrap();
+    check_solution(&ia, &sa);
+    check_solution(&inf, &sf);
+    let n = ia.nominal;
+    let ta = sa.tau.ln() / adapt.gait.omega;
+    let tf = sf.tau.ln() / fixed.gait.omega;
+    eprintln!("nominal T {:.4} u {:?}; adaptive T {ta:.4} u {:?} b {:?}; fixed T {tf:.4} u {:?} b {:?}", n.t, n.u, sa.u, sa.b, sf.u, sf.b);
+    assert!(sa.u[0] > n.u[0] + 0.02, "steps farther: {sa:?}");
+    assert!(ta < n.t - 0.01, "steps sooner: {ta} vs {}", n.t);
+    assert!(close(tf, n.t, 1e-12), "fixed timing keeps T_nom: {tf}");
+    assert!(sf.u[0] > sa.u[0], "without timing adaptation the step is longer");
+    // A lateral push outwards (towards the swing side, −y on left stance) widens the step.
+    let xi = undisturbed_xi(&adapt, v, t) + Vector3::new(0.0, -0.05, 0.0);
+    let inp = adapt.inputs(v, &xi, t, 0.001);
+    let s = adapt.qp.solve(&inp).unwrap();
+    check_solution(&inp, &s);
+    assert!(s.u[1] < n.u[1] - 0.02, "{s:?}");
+}
+
+#[test]
+fn timing_lower_bound_follows_elapsed_time() {
+    let r = robot();
+    let mut pl = planner(&r, |_| {});
+    pl.stance = Side::Right;
+    let t = 0.3; // past T_nom
+    let xi = undisturbed_xi(&pl, [0.0, 0.0], 0.0);
+    let inp = pl.inputs([0.0, 0.0], &xi, t, 0.001);
+    assert!(close(inp.tau_bounds[0], (3.8 * 0.0 + pl.gait.omega * (t + 0.001)).exp(), 1e-9));
+    let s = pl.qp.solve(&inp).unwrap();
+    assert!(s.tau.ln() / pl.gait.omega >= t + 0.001 - 1e-9);
+}
+
+#[test]
+fn qp_rejects_non_finite_data() {
+    let r = robot();
+    let mut pl = planner(&r, |_| {});
+    let mut inp = pl.inputs([0.0, 0.0], &Vector3::new(0.0, 0.0, 0.7), 0.0, 0.001);
+    inp.alpha[0] = f64::NAN;
+    assert!(pl.qp.solve(&inp).is_err());
+}
+
+// ---------------------------------------------------------------- the stage
+
+struct Harness {
+    robot: Robot,
+    dynamics: RobotDynamics,
+    state: State,
+    q: DVector<f64>,
+    v: DVector<f64>,
+    frame: ControlFrame,
+}
+
+impl Harness {
+    fn new() -> Self {
+        let robot = robot();
+        let mut dynamics = RobotDynamics::new(&robot);
+        let q = robot.standing_q.clone();
+        let v = DVector::zeros(robot.model.nv);
+        dynamics.update(&robot, &q, &v);
+        let frame = ControlFrame::new(&robot);
+        Harness { robot, dynamics, state: State::default(), q, v, frame }
+    }
+    fn tick(&mut self, st: &mut DcmPlanner, tick: u64, dt: f64, operator: OperatorCommand) -> Result<(), StageError> {
+        let ctx = TickContext {
+            tick,
+            time: tick as f64 * dt,
+            dt,
+            robot: &self.robot,
+            state: &self.state,
+            q: &self.q,
+            v: &self.v,
+            dynamics: &self.dynamics,
+            operator,
+        };
+        st.process(&ctx, &mut self.frame)
+    }
+}
+
+#[test]
+fn stand_outputs_double_support_above_midpoint() {
+    let mut h = Harness::new();
+    let mut pl = planner(&h.robot, |_| {});
+    h.tick(&mut pl, 0, 0.001, OperatorCommand::default()).unwrap();
+    let plan = &h.frame.plan;
+    assert_eq!(plan.phase, Phase::Stand);
+    assert!(plan.contacts.iter().all(|c| c.stance));
+    let l = h.dynamics.contact_points[0].position;
+    let rr = h.dynamics.contact_points[1].position;
+    assert!(close(plan.com.x, 0.5 * (l.x + rr.x), 1e-12) && close(plan.com.y, 0.5 * (l.y + rr.y), 1e-12));
+    assert!(plan.com.z > 0.6 && plan.com.z < 0.8, "{}", plan.com.z);
+    assert!(close(pl.z_c, plan.com.z, 1e-12));
+    assert!(close(pl.gait.l_p, (l - rr).xy().norm(), 1e-12));
+    eprintln!("z_c = {:.4}, ω₀ = {:.4}, l_p = {:.4}", pl.z_c, pl.gait.omega, pl.gait.l_p);
+}
+
+/// Closed loop on the LIPM: the CoM follows ẍ = ω₀²(x − u₀) on the stance foot, the swing foot is
+/// placed where the planner says at touchdown. Stepping in place stays bounded; walking reaches the
+/// commanded velocity; a push is recovered; yaw rate turns the heading.
+fn lipm_run(
+    h: &mut Harness,
+    pl: &mut DcmPlanner,
+    seconds: f64,
+    op: impl Fn(f64) -> OperatorCommand,
+    push_at: Option<(f64, Vector3<f64>)>,
+) -> (Vec<(f64, Vector3<f64>)>, f64) {
+    let dt = 0.001;
+    let w = pl.gait.omega;
+    // Start balanced: CoM above the feet midpoint (the LIPM diverges from anywhere else).
+    let mid = 0.5 * (h.dynamics.contact_points[0].position + h.dynamics.contact_points[1].position);
+    let mut c = Vector3::new(mid.x, mid.y, h.dynamics.data.com.z);
+    let mut vc = Vector3::zeros();
+    let mut log = Vec::new();
+    let mut min_t = f64::INFINITY;
+    let n = (seconds / dt) as u64;
+    let mut last_steps = 0;
+    for k in 0..n {
+        let time = k as f64 * dt;
+        if let Some((tp, dv)) = push_at {
+            if (time - tp).abs() < dt / 2.0 {
+                vc += dv;
+            }
+        }
+        h.dynamics.data.com = c;
+        h.dynamics.data.vcom = vc;
+        h.tick(pl, k, dt, op(time)).unwrap();
+        let plan = h.frame.plan.clone();
+        // swing foot follows its target (on the ground, as if already there: early touchdown off)
+        let mut cop = Vector3::zeros();
+        let mut ns = 0.0;
+        for (i, cp) in plan.contacts.iter().enumerate() {
+            if cp.stance {
+                cop += cp.target;
+                ns += 1.0;
+            } else {
+                h.dynamics.contact_points[i].position = cp.target;
+                min_t = min_t.min(cp.swing_duration);
+            }
+        }
+        cop /= ns;
+        if plan.steps != last_steps {
+            log.push((time, c));
+            last_steps = plan.steps;
+        }
+        // LIPM with CoP at the stance foot (midpoint in double support), exact over dt.
+        for a in 0..2 {
+            let x = c[a] - cop[a];
+            let (ch, sh) = ((w * dt).cosh(), (w * dt).sinh());
+            let xn = x * ch + vc[a] / w * sh;
+            let vn = x * w * sh + vc[a] * ch;
+            c[a] = cop[a] + xn;
+            vc[a] = vn;
+        }
+    }
+    (log, min_t)
+}
+
+#[test]
+fn lipm_step_in_place_is_bounded() {
+    let mut h = Harness::new();
+    let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
+    let op = |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else { Phase::StepInPlace }, velocity: [0.0; 3] };
+    let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None);
+    assert!(log.len() > 15, "steps: {}", log.len());
+    let c0 = log[0].1;
+    for (t, c) in &log {
+        assert!((c - c0).xy().norm() < 0.25, "drift at {t}: {c:?}");
+    }
+    let feet_y = h.frame.plan.contacts.iter().map(|c| c.target.y).collect::<Vec<_>>();
+    assert!(feet_y[0] > feet_y[1], "left foot stays left: {feet_y:?}");
+    assert_eq!(pl.qp_failures, 0);
+}
+
+#[test]
+fn lipm_walk_reaches_commanded_velocity() {
+    let mut h = Harness::new();
+    let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
+    let op = |t: f64| OperatorCommand { phase: if t < 0.3 { Phase::Stand } else { Phase::Walk }, velocity: [0.5, 0.0, 0.0] };
+    let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None);
+    let (t0, c0) = log[log.len() / 2];
+    let (t1, c1) = log[log.len() - 1];
+    let vx = (c1.x - c0.x) / (t1 - t0);
+    let vy = (c1.y - c0.y) / (t1 - t0);
+    eprintln!("walk: {} steps, mean v = ({vx:.3}, {vy:.3})", log.len());
+    assert!(close(vx, 0.5, 0.05), "{vx}");
+    assert!(vy.abs() < 0.05, "{vy}");
+}
+
+#[test]
+fn lipm_push_is_recovered_sooner_with_timing_adaptation() {
+    let mut results = Vec::new();
+    for adapt in [true, false] {
+        let mut h = Harness::new();
+        let mut pl = planner(&h.robot, |p| {
+            p.early_touchdown = false;
+            p.adapt_timing = adapt;
+        });
+        let op = |t: f64| OperatorCommand { phase: if t < 0.3 { Phase::Stand } else { Phase::StepInPlace }, velocity: [0.0; 3] };
+        let (log, min_t) = lipm_run(&mut h, &mut pl, 5.0, op, Some((1.52, Vector3::new(0.5, 0.0, 0.0))));
+        let c_end = log.last().unwrap().1;
+        let c_push = log.iter().find(|(t, _)| *t > 1.5).unwrap().1;
+        eprintln!("adapt={adapt}: min T {min_t:.3}, steps {}, c at push step {:?}, end {:?}", log.len(), c_push.xy(), c_end.xy());
+        results.push((min_t, pl.gait.nominal([0.0, 0.0], Side::Left).t));
+        // recovered: the CoM stops (the last steps do not keep moving forward).
+        let (ta, ca) = log[log.len() - 4];
+        let (tb, cb) = log[log.len() - 1];
+        assert!(((cb.x - ca.x) / (tb - ta)).abs() < 0.1, "adapt={adapt}: still moving");
+    }
+    assert!(results[0].0 < results[0].1 - 0.02, "adaptive stepping shortened a step: {results:?}");
+    assert!(close(results[1].0, results[1].1, 1e-9), "fixed timing keeps T_nom: {results:?}");
+}
+
+#[test]
+fn turning_rotates_heading_and_base_reference() {
+    let mut h = Harness::new();
+    let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
+    let op = |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
+    let (_log, _) = lipm_run(&mut h, &mut pl, 2.2, op, None);
+    let yaw = yaw_of(&h.frame.plan.base_rotation);
+    assert!(close(yaw, 0.5 * 2.0, 0.01), "{yaw}");
+    assert!(close(h.frame.plan.base_angular_velocity.z, 0.5, 1e-12));
+}
+
+#[test]
+fn bad_numbers_fall_back_and_count() {
+    let mut h = Harness::new();
+    let mut pl = planner(&h.robot, |_| {});
+    let step = OperatorCommand { phase: Phase::StepInPlace, velocity: [0.0; 3] };
+    h.tick(&mut pl, 0, 0.001, step).unwrap();
+    h.tick(&mut pl, 1, 0.001, step).unwrap();
+    assert_eq!(pl.qp_failures, 0);
+    let before = pl.solution();
+    // NaN state: no QP, fallback to the last solution.
+    h.dynamics.data.vcom = Vector3::new(f64::NAN, 0.0, 0.0);
+    h.tick(&mut pl, 2, 0.001, step).unwrap();
+    assert_eq!(pl.qp_failures, 1);
+    assert_eq!(pl.solution(), before);
+    // Finite but absurd state: the QP itself fails (overflow), fallback again.
+    h.dynamics.data.vcom = Vector3::new(1e308, -1e308, 0.0);
+    h.dynamics.data.com = Vector3::new(1e308, 1e308, 0.7);
+    h.tick(&mut pl, 3, 0.001, step).unwrap();
+    assert_eq!(pl.qp_failures, 2, "{:?}", pl.solution());
+    assert_eq!(pl.solution(), before);
+    // NaN commands and time do not panic.
+    let bad = OperatorCommand { phase: Phase::Walk, velocity: [f64::NAN, f64::INFINITY, f64::NAN] };
+    let ctx = TickContext { tick: 4, time: f64::NAN, dt: f64::NAN, robot: &h.robot, state: &h.state, q: &h.q, v: &h.v, dynamics: &h.dynamics, operator: bad };
+    pl.process(&ctx, &mut h.frame).unwrap();
+    let plan = &h.frame.plan;
+    assert!(plan.contacts.iter().all(|c| c.target.iter().all(|x| x.is_finite())));
+    assert!(plan.step_duration.is_finite() && plan.step_duration > 0.0);
+    assert!(pl.counters().contains(&("qp_failures", pl.qp_failures as f64)));
+}
+
+#[test]
+fn first_step_before_any_solution_falls_back_to_nominal() {
+    let mut h = Harness::new();
+    let mut pl = planner(&h.robot, |_| {});
+    h.dynamics.data.com = Vector3::new(f64::NAN, 0.0, 0.0);
+    let step = OperatorCommand { phase: Phase::StepInPlace, velocity: [0.0; 3] };
+    h.tick(&mut pl, 0, 0.001, step).unwrap();
+    assert_eq!(pl.qp_failures, 1);
+    let n = pl.gait.nominal([0.0, 0.0], Side::Right);
+    assert!(close(pl.step_duration(), n.t, 1e-12));
+    assert!(h.frame.plan.com.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn params_parse_with_defaults_and_reject_unknown_keys() {
+    let r = robot();
+    let text = "t_min = 0.25\nadapt_timing = false\nbackend = \"clarabel\"\n[weights]\ntau = 5.0\n";
+    let table: toml::Table = text.parse().unwrap();
+    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[0].params" };
+    let pl = DcmPlanner::create(&params, &r).unwrap();
+    assert_eq!(pl.params().t_min, 0.25);
+    assert!(!pl.params().adapt_timing);
+    assert_eq!(pl.params().weights.tau, 5.0);
+    assert_eq!(pl.params().weights.offset, [1000.0, 1000.0]);
+    assert_eq!(pl.qp.backend(), "clarabel");
+    let text = "t_mni = 0.25\n";
+    let table: toml::Table = text.parse().unwrap();
+    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[0].params" };
+    let e = DcmPlanner::create(&params, &r).err().unwrap();
+    assert!(e.to_string().contains("t_mni"), "{e}");
+    let text = "t_min = 0.6\n";
+    let table: toml::Table = text.parse().unwrap();
+    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[0].params" };
+    assert!(DcmPlanner::create(&params, &r).is_err());
+    let text = "left_contact = \"nose\"\n";
+    let table: toml::Table = text.parse().unwrap();
+    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[0].params" };
+    let e = DcmPlanner::create(&params, &r).err().unwrap();
+    assert!(e.to_string().contains("nose"), "{e}");
+}
+
+#[test]
+fn qp_timing_measurement() {
+    let r = robot();
+    for backend in [QpBackend::ActiveSet, QpBackend::Clarabel] {
+        let mut pl = planner(&r, |p| p.backend = backend);
+        pl.stance = Side::Left;
+        let xi = undisturbed_xi(&pl, [0.0, 0.0], 0.05) + Vector3::new(0.05, -0.02, 0.0);
+        let inp = pl.inputs([0.0, 0.0], &xi, 0.05, 0.001);
+        let n = 2000;
+        let mut times = Vec::with_capacity(n);
+        for _ in 0..n {
+            let t0 = std::time::Instant::now();
+            let s = pl.qp.solve(&inp).unwrap();
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
+            std::hint::black_box(s);
+        }
+        times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        eprintln!("step QP (7 vars, 2 eq, 2 ineq, 5 bounds) {backend:?}: median {:.2} µs, p99 {:.2} µs", times[n / 2], times[n * 99 / 100]);
+    }
+}
