@@ -544,3 +544,5 @@ impl StagePlugin for DcmPlanner {
 
 #[cfg(test)]
 mod tests;
+
+stride_core::export_plugin! { stages: [DcmPlanner], tasks: [] }

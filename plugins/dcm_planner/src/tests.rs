@@ -484,7 +484,7 @@ fn params_parse_with_defaults_and_reject_unknown_keys() {
     let r = robot();
     let text = "t_min = 0.25\nadapt_timing = false\nbackend = \"clarabel\"\n[weights]\ntau = 5.0\n";
     let table: toml::Table = text.parse().unwrap();
-    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[0].params" };
+    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
     let pl = DcmPlanner::create(&params, &r).unwrap();
     assert_eq!(pl.params().t_min, 0.25);
     assert!(!pl.params().adapt_timing);
@@ -493,16 +493,16 @@ fn params_parse_with_defaults_and_reject_unknown_keys() {
     assert_eq!(pl.qp.backend(), "clarabel");
     let text = "t_mni = 0.25\n";
     let table: toml::Table = text.parse().unwrap();
-    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[0].params" };
+    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
     let e = DcmPlanner::create(&params, &r).err().unwrap();
     assert!(e.to_string().contains("t_mni"), "{e}");
     let text = "t_min = 0.6\n";
     let table: toml::Table = text.parse().unwrap();
-    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[0].params" };
+    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
     assert!(DcmPlanner::create(&params, &r).is_err());
     let text = "left_contact = \"nose\"\n";
     let table: toml::Table = text.parse().unwrap();
-    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[0].params" };
+    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
     let e = DcmPlanner::create(&params, &r).err().unwrap();
     assert!(e.to_string().contains("nose"), "{e}");
 }

@@ -448,3 +448,5 @@ impl StagePlugin for SwingPolynomial {
 
 #[cfg(test)]
 mod tests;
+
+stride_core::export_plugin! { stages: [SwingPolynomial], tasks: [] }

@@ -236,13 +236,13 @@ fn params_parse_and_reject_unknown_keys() {
     let r = robot();
     let text = "swing_height = 0.08\nn_samples = 10\n";
     let table: toml::Table = text.parse().unwrap();
-    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[1].params" };
+    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[1].params");
     let st = SwingPolynomial::create(&params, &r).unwrap();
     assert_eq!(st.qp.params.swing_height, 0.08);
     assert_eq!(st.qp.params.clearance, 0.02);
     let text = "swing_hieght = 0.08\n";
     let table: toml::Table = text.parse().unwrap();
-    let params = Params { table: &table, file: Path::new("x.toml"), text, span: 0..text.len(), key: "stages[1].params" };
+    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[1].params");
     assert!(SwingPolynomial::create(&params, &r).err().unwrap().to_string().contains("swing_hieght"));
 }
 
