@@ -1,0 +1,463 @@
+//! The task kinds. None allocates in `update`.
+
+use nalgebra::{DVector, Matrix3, Matrix6xX, Vector3};
+use serde::Deserialize;
+use stride_core::algorithms::{ReferenceFrame, frame_classical_acceleration, frame_jacobian, point_classical_acceleration};
+use stride_core::config::ConfigError;
+use stride_core::control::{ControlFrame, Params, StageError, Task, TaskOutput, TaskPlugin, TickContext};
+use stride_core::model::JointKind;
+use stride_core::robot::Robot;
+use stride_core::spatial::log3;
+
+fn row_dot(out: &TaskOutput, r: usize, v: &DVector<f64>) -> f64 {
+    let mut s = 0.0;
+    for c in 0..v.len() {
+        s += out.jacobian[(r, c)] * v[c];
+    }
+    s
+}
+
+/// `ẍ_des += kp e + kd (ẋ_des − J v)` on every row (no-op with zero gains).
+fn add_feedback(out: &mut TaskOutput, v: &DVector<f64>, kp: f64, kd: f64) {
+    if kp == 0.0 && kd == 0.0 {
+        return;
+    }
+    for r in 0..out.error.len() {
+        let jv = row_dot(out, r, v);
+        out.acceleration[r] += kp * out.error[r] + kd * (out.velocity[r] - jv);
+    }
+}
+
+fn contact_index(robot: &Robot, params: &Params, key: &str, name: &str) -> Result<usize, ConfigError> {
+    robot.contacts.iter().position(|c| c.name == name).ok_or_else(|| {
+        let names: Vec<&str> = robot.contacts.iter().map(|c| c.name.as_str()).collect();
+        params.error(&format!("{}.{key}", params.key), format!("unknown contact '{name}' (robot '{}' has {names:?})", robot.name))
+    })
+}
+
+fn check_gains(params: &Params, kp: f64, kd: f64) -> Result<(), ConfigError> {
+    if !(kp >= 0.0 && kd >= 0.0 && kp.is_finite() && kd.is_finite()) {
+        return Err(params.error(&format!("{}.kp", params.key), "gains kp, kd must be finite and ≥ 0"));
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------- contact
+
+/// Where a stance contact is held.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Hold {
+    /// Zero position error: keep the foot where it is (velocity 0, acceleration 0).
+    #[default]
+    Current,
+    /// Error towards the planner's `plan.contacts[k].target`.
+    Plan,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ContactParams {
+    /// Contact names; default: every contact of the robot.
+    #[serde(default)]
+    contacts: Option<Vec<String>>,
+    #[serde(default)]
+    hold: Hold,
+    #[serde(default)]
+    kp: f64,
+    #[serde(default)]
+    kd: f64,
+}
+
+/// Seed task 1, "supporting leg in fixed position": 3 world position rows per
+/// selected contact, `J = J_c[0..3]`, drift `J̇_c v`, target velocity and
+/// acceleration 0. Rows of contacts not in stance this tick are zero (J, error,
+/// targets), so the stacked dimension stays fixed; the task is inactive when
+/// no selected contact is in stance.
+///
+/// TOML: `contacts = [names]` (default all), `hold = "current" | "plan"`
+/// (default "current"), `kp = 0`, `kd = 0`.
+pub struct ContactTask {
+    contacts: Vec<usize>,
+    hold: Hold,
+    kp: f64,
+    kd: f64,
+}
+
+impl TaskPlugin for ContactTask {
+    const NAME: &'static str = "contact";
+    fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
+        let p: ContactParams = params.parse()?;
+        check_gains(params, p.kp, p.kd)?;
+        let contacts = match &p.contacts {
+            None => (0..robot.contacts.len()).collect(),
+            Some(names) => names.iter().map(|n| contact_index(robot, params, "contacts", n)).collect::<Result<Vec<_>, _>>()?,
+        };
+        if contacts.is_empty() {
+            return Err(params.error(&format!("{}.contacts", params.key), "no contacts selected"));
+        }
+        Ok(ContactTask { contacts, hold: p.hold, kp: p.kp, kd: p.kd })
+    }
+}
+
+impl Task for ContactTask {
+    fn dim(&self) -> usize {
+        3 * self.contacts.len()
+    }
+    fn active(&self, _ctx: &TickContext, frame: &ControlFrame) -> bool {
+        self.contacts.iter().any(|&k| frame.plan.contacts.get(k).is_some_and(|c| c.stance))
+    }
+    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+        let dy = ctx.dynamics;
+        for (s, &k) in self.contacts.iter().enumerate() {
+            let r0 = 3 * s;
+            let stance = frame.plan.contacts.get(k).is_some_and(|c| c.stance);
+            for r in 0..3 {
+                out.velocity[r0 + r] = 0.0;
+                out.acceleration[r0 + r] = 0.0;
+            }
+            if stance {
+                out.jacobian.view_mut((r0, 0), (3, out.jacobian.ncols())).copy_from(&dy.contact_jacobians[k].fixed_rows::<3>(0));
+                out.drift.fixed_rows_mut::<3>(r0).copy_from(&dy.contact_drifts[k].linear);
+                let e = match self.hold {
+                    Hold::Current => Vector3::zeros(),
+                    Hold::Plan => frame.plan.contacts[k].target - dy.contact_points[k].position,
+                };
+                out.error.fixed_rows_mut::<3>(r0).copy_from(&e);
+            } else {
+                out.jacobian.view_mut((r0, 0), (3, out.jacobian.ncols())).fill(0.0);
+                out.drift.fixed_rows_mut::<3>(r0).fill(0.0);
+                out.error.fixed_rows_mut::<3>(r0).fill(0.0);
+            }
+        }
+        add_feedback(out, ctx.v, self.kp, self.kd);
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------- frame_position
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FramePositionParams {
+    /// Track `frame.swing[k]` for this contact (active only while it swings).
+    #[serde(default)]
+    contact: Option<String>,
+    /// Or: a model frame, to a fixed world `target` (default: where it is at the first update).
+    #[serde(default)]
+    frame: Option<String>,
+    #[serde(default)]
+    target: Option<[f64; 3]>,
+    #[serde(default)]
+    kp: f64,
+    #[serde(default)]
+    kd: f64,
+}
+
+enum FrameSource {
+    Swing(usize),
+    Frame { frame: usize, target: Option<Vector3<f64>>, jac: Matrix6xX<f64> },
+}
+
+/// Seed task 4, "controls the swing leg to follow predetermined trajectory":
+/// 3 world position rows of a contact point tracking `frame.swing[k]`
+/// (active while `swing[k].active` and the contact is not in stance), or of
+/// any model frame to a fixed target.
+///
+/// TOML: `contact = "left_foot"` | (`frame = "name"`, `target = [x, y, z]`
+/// optional), `kp = 0`, `kd = 0`.
+pub struct FramePositionTask {
+    source: FrameSource,
+    kp: f64,
+    kd: f64,
+}
+
+impl TaskPlugin for FramePositionTask {
+    const NAME: &'static str = "frame_position";
+    fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
+        let p: FramePositionParams = params.parse()?;
+        check_gains(params, p.kp, p.kd)?;
+        let source = match (&p.contact, &p.frame) {
+            (Some(c), None) => {
+                if p.target.is_some() {
+                    return Err(params.error(&format!("{}.target", params.key), "a contact's target comes from the swing stage; `target` is for `frame`"));
+                }
+                FrameSource::Swing(contact_index(robot, params, "contact", c)?)
+            }
+            (None, Some(f)) => {
+                let frame = robot.model.frame_id(f).ok_or_else(|| params.error(&format!("{}.frame", params.key), format!("unknown frame '{f}'")))?;
+                FrameSource::Frame { frame, target: p.target.map(Vector3::from), jac: Matrix6xX::zeros(robot.model.nv) }
+            }
+            _ => return Err(params.error(&params.key.to_string(), "give exactly one of `contact` or `frame`")),
+        };
+        Ok(FramePositionTask { source, kp: p.kp, kd: p.kd })
+    }
+}
+
+impl Task for FramePositionTask {
+    fn dim(&self) -> usize {
+        3
+    }
+    fn active(&self, _ctx: &TickContext, frame: &ControlFrame) -> bool {
+        match self.source {
+            FrameSource::Swing(k) => {
+                frame.swing.get(k).is_some_and(|s| s.active) && frame.plan.contacts.get(k).is_some_and(|c| !c.stance)
+            }
+            FrameSource::Frame { .. } => true,
+        }
+    }
+    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+        let dy = ctx.dynamics;
+        match &mut self.source {
+            FrameSource::Swing(k) => {
+                let k = *k;
+                let s = frame.swing.get(k).ok_or_else(|| StageError::new("frame_position: swing reference missing"))?;
+                out.jacobian.copy_from(&dy.contact_jacobians[k].fixed_rows::<3>(0));
+                out.drift.copy_from(&dy.contact_drifts[k].linear);
+                out.error.copy_from(&(s.position - dy.contact_points[k].position));
+                out.velocity.copy_from(&s.velocity);
+                out.acceleration.copy_from(&s.acceleration);
+            }
+            FrameSource::Frame { frame: f, target, jac } => {
+                let model = &ctx.robot.model;
+                let fr = &model.frames[*f];
+                let pos = dy.data.o_m_i[fr.parent_joint].compose(&fr.placement).translation;
+                let t = *target.get_or_insert(pos);
+                frame_jacobian(model, &dy.data, *f, ReferenceFrame::LocalWorldAligned, jac);
+                out.jacobian.copy_from(&jac.fixed_rows::<3>(0));
+                out.drift.copy_from(&frame_classical_acceleration(model, &dy.data, *f, ReferenceFrame::LocalWorldAligned).linear);
+                out.error.copy_from(&(t - pos));
+                out.velocity.fill(0.0);
+                out.acceleration.fill(0.0);
+            }
+        }
+        add_feedback(out, ctx.v, self.kp, self.kd);
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------- body_orientation
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GainParams {
+    #[serde(default)]
+    kp: f64,
+    #[serde(default)]
+    kd: f64,
+}
+
+/// Seed task 2, "maintaining the posture": the base orientation. Rows: the
+/// angular rows of the base Jacobian (world angular velocity); error
+/// `log(R_d Rᵀ)` (world axes, as in the seed's balance PD); `ω_d` =
+/// `plan.base_angular_velocity`; drift: the base's classical angular
+/// acceleration at q̈ = 0.
+///
+/// TOML: `kp = 0`, `kd = 0`.
+pub struct BodyOrientationTask {
+    base_frame: usize,
+    kp: f64,
+    kd: f64,
+}
+
+impl TaskPlugin for BodyOrientationTask {
+    const NAME: &'static str = "body_orientation";
+    fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
+        let p: GainParams = params.parse()?;
+        check_gains(params, p.kp, p.kd)?;
+        Ok(BodyOrientationTask { base_frame: robot.base_frame, kp: p.kp, kd: p.kd })
+    }
+}
+
+impl Task for BodyOrientationTask {
+    fn dim(&self) -> usize {
+        3
+    }
+    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+        let dy = ctx.dynamics;
+        let model = &ctx.robot.model;
+        out.jacobian.copy_from(&dy.base_jacobian.fixed_rows::<3>(3));
+        out.drift.copy_from(&frame_classical_acceleration(model, &dy.data, self.base_frame, ReferenceFrame::LocalWorldAligned).angular);
+        let fr = &model.frames[self.base_frame];
+        let r = dy.data.o_m_i[fr.parent_joint].rotation * fr.placement.rotation;
+        out.error.copy_from(&log3(&(frame.plan.base_rotation * r.transpose())));
+        out.velocity.copy_from(&frame.plan.base_angular_velocity);
+        out.acceleration.fill(0.0);
+        add_feedback(out, ctx.v, self.kp, self.kd);
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------- com
+
+/// Seed task 3, "maintaining the CoM position": `J = J_com` (3 × nv), drift
+/// `J̇_com v = Σ m_i a_i(c_i) / m` (classical accelerations of the bodies'
+/// CoMs at q̈ = 0), targets `plan.com`, `plan.com_velocity`, `plan.com_acceleration`.
+///
+/// TOML: `kp = 0`, `kd = 0`.
+pub struct ComTask {
+    kp: f64,
+    kd: f64,
+}
+
+impl TaskPlugin for ComTask {
+    const NAME: &'static str = "com";
+    fn create(params: &Params, _robot: &Robot) -> Result<Self, ConfigError> {
+        let p: GainParams = params.parse()?;
+        check_gains(params, p.kp, p.kd)?;
+        Ok(ComTask { kp: p.kp, kd: p.kd })
+    }
+}
+
+/// `J̇_com v`: mass-weighted classical acceleration of the body CoMs at q̈ = 0.
+/// Needs FK at (q, v, 0) in `data` (as [`stride_core::control::RobotDynamics`] leaves it).
+pub fn com_drift(robot: &Robot, data: &stride_core::model::Data) -> Vector3<f64> {
+    let model = &robot.model;
+    let mut acc = Vector3::zeros();
+    let mut mass = 0.0;
+    for i in 1..model.njoints() {
+        let body = &model.inertias[i];
+        if body.mass <= 0.0 {
+            continue;
+        }
+        let c = data.o_m_i[i].act_point(&body.lever);
+        let a = point_classical_acceleration(data, i, &c, &Matrix3::identity(), ReferenceFrame::LocalWorldAligned);
+        acc += a.linear * body.mass;
+        mass += body.mass;
+    }
+    if mass > 0.0 { acc / mass } else { acc }
+}
+
+impl Task for ComTask {
+    fn dim(&self) -> usize {
+        3
+    }
+    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+        let d = &ctx.dynamics.data;
+        out.jacobian.copy_from(&d.jacobian_com);
+        out.drift.copy_from(&com_drift(ctx.robot, d));
+        out.error.copy_from(&(frame.plan.com - d.com));
+        out.velocity.copy_from(&frame.plan.com_velocity);
+        out.acceleration.copy_from(&frame.plan.com_acceleration);
+        add_feedback(out, ctx.v, self.kp, self.kd);
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------- joint_posture
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PostureParams {
+    /// Joint names; default: every actuated joint.
+    #[serde(default)]
+    joints: Option<Vec<String>>,
+    /// Targets (same length as `joints`); default: the robot's `standing_q`.
+    #[serde(default)]
+    target: Option<Vec<f64>>,
+    #[serde(default)]
+    kp: f64,
+    #[serde(default)]
+    kd: f64,
+}
+
+/// Joint posture: one row per selected 1-DoF joint, `J = e_{idx_v}ᵀ`, error
+/// `q_des − q`, zero targets velocity/acceleration, zero drift.
+///
+/// TOML: `joints = [names]` (default all actuated), `target = [rad…]`
+/// (default `standing_q`), `kp = 0`, `kd = 0`.
+pub struct JointPostureTask {
+    /// (idx_q, idx_v, target) per row.
+    rows: Vec<(usize, usize, f64)>,
+    kp: f64,
+    kd: f64,
+}
+
+impl TaskPlugin for JointPostureTask {
+    const NAME: &'static str = "joint_posture";
+    fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
+        let p: PostureParams = params.parse()?;
+        check_gains(params, p.kp, p.kd)?;
+        let model = &robot.model;
+        let names: Vec<String> = match &p.joints {
+            Some(n) => n.clone(),
+            None => model.actuated_joint_names().map(str::to_string).collect(),
+        };
+        if let Some(t) = &p.target {
+            if t.len() != names.len() || !t.iter().all(|x| x.is_finite()) {
+                return Err(params.error(&format!("{}.target", params.key), format!("needs {} finite values (one per joint)", names.len())));
+            }
+        }
+        let mut rows = Vec::with_capacity(names.len());
+        for (i, n) in names.iter().enumerate() {
+            let id = model.joint_id(n).filter(|&id| !matches!(model.joints[id].kind, JointKind::FreeFlyer | JointKind::Universe));
+            let id = id.ok_or_else(|| params.error(&format!("{}.joints[{i}]", params.key), format!("'{n}' is not a 1-DoF joint of the model")))?;
+            let j = &model.joints[id];
+            let target = p.target.as_ref().map_or(robot.standing_q[j.idx_q], |t| t[i]);
+            rows.push((j.idx_q, j.idx_v, target));
+        }
+        if rows.is_empty() {
+            return Err(params.error(&format!("{}.joints", params.key), "no joints selected"));
+        }
+        Ok(JointPostureTask { rows, kp: p.kp, kd: p.kd })
+    }
+}
+
+impl Task for JointPostureTask {
+    fn dim(&self) -> usize {
+        self.rows.len()
+    }
+    fn update(&mut self, ctx: &TickContext, _frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+        out.jacobian.fill(0.0);
+        out.drift.fill(0.0);
+        out.velocity.fill(0.0);
+        out.acceleration.fill(0.0);
+        for (r, &(iq, iv, t)) in self.rows.iter().enumerate() {
+            out.jacobian[(r, iv)] = 1.0;
+            out.error[r] = t - ctx.q[iq];
+        }
+        add_feedback(out, ctx.v, self.kp, self.kd);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{Fixture, with_params};
+    use stride_core::algorithms::integrate;
+
+    /// Every task's drift matches `(J(q + v dt) − J(q)) v / dt`, and its
+    /// Jacobian the finite difference of its error.
+    #[test]
+    fn drifts_match_finite_differences() {
+        let mut fx = Fixture::point_foot();
+        fx.randomize(11, 0.1, 1.0);
+        let frame = fx.frame();
+        let kinds = ["kind = 'contact'", "kind = 'body_orientation'", "kind = 'com'", "kind = 'joint_posture'", "kind = 'frame_position'\nframe = 'left_foot'"];
+        let (q0, v0) = (fx.q.clone(), fx.v.clone());
+        let dt = 1e-6;
+        let mut q1 = q0.clone();
+        integrate(&fx.robot.model, &q0, &(&v0 * dt), &mut q1);
+        for k in kinds {
+            let mut text = k.to_string();
+            let kind = text.split('\'').nth(1).unwrap().to_string();
+            text = text.replacen(&format!("kind = '{kind}'"), "", 1);
+            let mut task = with_params(&text, |p| crate::create_task(&kind, p, &fx.robot).unwrap()).unwrap();
+            let mut a = TaskOutput::new(task.dim(), fx.robot.model.nv);
+            let mut b = a.clone();
+            fx.set(&q0, &v0);
+            task.update(&fx.ctx(), &frame, &mut a).unwrap();
+            fx.set(&q1, &v0);
+            task.update(&fx.ctx(), &frame, &mut b).unwrap();
+            let fd = (&b.jacobian - &a.jacobian) * &v0 / dt;
+            assert!((&fd - &a.drift).norm() < 1e-4 * (1.0 + fd.norm()), "{kind}: drift {} vs fd {}", a.drift, fd);
+            if kind != "contact" {
+                // d(error)/dt = −J v (targets fixed; orientation error to first order).
+                let de = (&b.error - &a.error) / dt;
+                let jv = &a.jacobian * &v0;
+                assert!((de + &jv).norm() < 1e-3 * (1.0 + jv.norm()), "{kind}: ė {} vs −Jv {}", (&b.error - &a.error) / dt, jv);
+            }
+        }
+    }
+}
