@@ -1,0 +1,181 @@
+use super::*;
+use stride_core::qp::testing::SplitMix64;
+use wbc_tasks::cone::in_pyramid;
+use wbc_tasks::testing::{Fixture, median_us, with_params};
+
+fn make(params: &str, fx: &Fixture) -> CentroidalBalance {
+    with_params(params, |p| CentroidalBalance::create(p, &fx.robot)).expect("create")
+}
+
+fn random_wrench(rng: &mut SplitMix64, mass: f64) -> Vector6<f64> {
+    Vector6::new(
+        rng.uniform(-200.0, 200.0),
+        rng.uniform(-200.0, 200.0),
+        rng.uniform(-100.0, 4.0 * mass * 9.81),
+        rng.uniform(-40.0, 40.0),
+        rng.uniform(-40.0, 40.0),
+        rng.uniform(-20.0, 20.0),
+    )
+}
+
+#[test]
+fn friction_cone_never_violated() {
+    let mut fx = Fixture::point_foot();
+    let mut rng = SplitMix64::new(42);
+    for backend in ["active_set", "clarabel"] {
+        let mut bal = make(&format!("mu = 0.5\nedges = 4\nmin_normal_force = 5.0\nmax_normal_force = 400.0\nbackend = '{backend}'"), &fx);
+        for trial in 0..300 {
+            if trial % 20 == 0 {
+                fx.randomize(trial, 0.1, 0.5);
+            }
+            let stance = match trial % 3 {
+                0 => [true, true],
+                1 => [true, false],
+                _ => [false, true],
+            };
+            let b = random_wrench(&mut rng, bal.mass);
+            bal.distribute(&fx.ctx(), &stance, &b).expect("solves");
+            assert!(bal.rho.iter().all(|&r| r >= -1e-9), "ρ ≥ 0 violated");
+            for k in 0..2 {
+                let f = bal.forces()[k];
+                if stance[k] {
+                    assert!(in_pyramid(0.5, 4, &f, 1e-6), "{backend} trial {trial}: force {f} outside the cone");
+                    assert!(f.z >= 5.0 - 1e-6 && f.z <= 400.0 + 1e-6, "normal force {} out of bounds", f.z);
+                } else {
+                    assert_eq!(f, Vector3::zeros());
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn feasible_wrench_is_reproduced() {
+    let mut fx = Fixture::point_foot();
+    let mut rng = SplitMix64::new(7);
+    let mut bal = make("regularization = 1e-7\nwrench_weights = [1, 1, 1, 10, 10, 10]", &fx);
+    for trial in 0..50 {
+        fx.randomize(trial, 0.1, 0.0);
+        let stance = [true, true];
+        bal.distribute(&fx.ctx(), &stance, &Vector6::zeros()).unwrap(); // builds A F
+        let rho: DVector<f64> = DVector::from_fn(bal.rho.len(), |_, _| rng.uniform(0.0, 30.0));
+        let b6 = &bal.af * &rho;
+        let b = Vector6::from_iterator(b6.iter().copied());
+        bal.distribute(&fx.ctx(), &stance, &b).unwrap();
+        let err = (bal.resultant() - b).norm();
+        assert!(err < 1e-3 * b.norm(), "trial {trial}: |AFρ − b| = {err:e}, |b| = {}", b.norm());
+    }
+}
+
+#[test]
+fn single_support_point_foot_does_least_squares() {
+    let mut fx = Fixture::point_foot();
+    let w = [1.0, 1.0, 1.0, 5.0, 5.0, 5.0];
+    let mut bal = make("regularization = 1e-8\nwrench_weights = [1, 1, 1, 5, 5, 5]\nmu = 1.0", &fx);
+    let s = nalgebra::Matrix6::from_diagonal(&Vector6::from_row_slice(&w));
+    let mut checked = 0;
+    for trial in 0..20 {
+        fx.randomize(trial, 0.05, 0.0);
+        let r = fx.dynamics.contact_points[0].position - fx.dynamics.data.com;
+        let mut bm = nalgebra::Matrix6x3::zeros();
+        bm.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+        bm.fixed_view_mut::<3, 3>(3, 0).copy_from(&skew(&r));
+        let b = Vector6::new(3.0, -2.0, 180.0, 4.0, -3.0, 1.5 + trial as f64 * 0.1);
+        let f_ls = (bm.transpose() * s * bm).try_inverse().unwrap() * bm.transpose() * s * b;
+        if !in_pyramid(1.0, 6, &f_ls, -1e-3) {
+            continue; // least-squares optimum outside the cone: not this test's case
+        }
+        checked += 1;
+        bal.distribute(&fx.ctx(), &[true, false], &b).unwrap();
+        let f = bal.forces()[0];
+        assert!((f - f_ls).norm() < 1e-4 * f_ls.norm(), "trial {trial}: QP {f} vs LS {f_ls}");
+        assert_eq!(bal.forces()[1], Vector3::zeros());
+        // A point foot cannot produce the moment about its own contact line: residual remains.
+        let res = bal.resultant() - b;
+        let res_ls = bm * f_ls - b;
+        assert!(res.norm() > 0.1 && (res - res_ls).norm() < 1e-3 * res_ls.norm());
+    }
+    assert!(checked >= 10, "only {checked} cases checked");
+}
+
+#[test]
+fn backends_agree() {
+    let mut fx = Fixture::point_foot();
+    let mut rng = SplitMix64::new(99);
+    let mut a = make("backend = 'active_set'\nmin_normal_force = 2.0", &fx);
+    let mut c = make("backend = 'clarabel'\nmin_normal_force = 2.0", &fx);
+    for trial in 0..100 {
+        fx.randomize(trial, 0.1, 0.3);
+        let stance = if trial % 4 == 3 { [true, false] } else { [true, true] };
+        let b = random_wrench(&mut rng, a.mass);
+        a.distribute(&fx.ctx(), &stance, &b).unwrap();
+        c.distribute(&fx.ctx(), &stance, &b).unwrap();
+        for k in 0..2 {
+            let (fa, fc) = (a.forces()[k], c.forces()[k]);
+            assert!((fa - fc).norm() < 1e-3 * (1.0 + fa.norm()), "trial {trial} contact {k}: {fa} vs {fc}");
+        }
+    }
+}
+
+#[test]
+fn standing_holds_the_weight_and_bad_input_falls_back() {
+    let fx = Fixture::point_foot();
+    let mut bal = make("", &fx);
+    let mut frame = fx.frame();
+    bal.process(&fx.ctx(), &mut frame).unwrap();
+    let total: Vector3<f64> = frame.forces.iter().map(|f| f.force).sum();
+    let mg = bal.mass * 9.81;
+    assert!((total - Vector3::new(0.0, 0.0, mg)).norm() < 1e-2 * mg, "total {total}");
+    assert!(frame.forces.iter().all(|f| f.active));
+    // composite inertia is symmetric positive definite
+    let i = CentroidalBalance::composite_inertia(&fx.ctx());
+    assert!((i - i.transpose()).norm() < 1e-12 && i.symmetric_eigenvalues().min() > 0.0);
+
+    frame.plan.com.x = f64::NAN;
+    bal.process(&fx.ctx(), &mut frame).unwrap();
+    assert_eq!(bal.counters(), vec![("qp_failures", 1.0)]);
+    assert!(frame.forces.iter().all(|f| f.force.iter().all(|x| x.is_finite())));
+    frame.plan.contacts[1].stance = false;
+    frame.plan.com.x = 0.0;
+    bal.process(&fx.ctx(), &mut frame).unwrap();
+    assert!(!frame.forces[1].active && frame.forces[1].force == Vector3::zeros());
+}
+
+#[test]
+fn bad_params_rejected() {
+    let fx = Fixture::point_foot();
+    for bad in ["mu = 0.0", "edges = 2", "regularization = 0.0", "min_normal_force = 10.0\nmax_normal_force = 5.0", "backend = 'osqp'", "com_kp = [1, 2]", "foo = 1"] {
+        assert!(with_params(bad, |p| CentroidalBalance::create(p, &fx.robot)).is_err(), "{bad} accepted");
+    }
+}
+
+#[test]
+fn runs_on_the_wheel_legged_humanoid() {
+    let fx = Fixture::new("wheel_legged_humanoid");
+    let mut bal = make("cone_frame = 'contact'", &fx);
+    let mut frame = fx.frame();
+    bal.process(&fx.ctx(), &mut frame).unwrap();
+    let total: Vector3<f64> = frame.forces.iter().map(|f| f.force).sum();
+    assert!((total.z - bal.mass * 9.81).abs() < 0.02 * bal.mass * 9.81, "{total}");
+}
+
+#[test]
+#[ignore]
+fn timing_point_foot() {
+    let mut fx = Fixture::point_foot();
+    fx.randomize(1, 0.05, 0.2);
+    for backend in ["active_set", "clarabel"] {
+        let mut bal = make(&format!("backend = '{backend}'"), &fx);
+        for single in [false, true] {
+            let mut frame = fx.frame();
+            frame.plan.contacts[1].stance = !single;
+            let mut t = Vec::new();
+            for _ in 0..2000 {
+                let s = std::time::Instant::now();
+                bal.process(&fx.ctx(), &mut frame).unwrap();
+                t.push(s.elapsed().as_secs_f64() * 1e6);
+            }
+            println!("centroidal_balance {backend} point_foot {}: median {:.1} µs", if single { "single" } else { "double" }, median_us(&mut t));
+        }
+    }
+}
