@@ -110,9 +110,13 @@ fn backends_agree() {
         let b = random_wrench(&mut rng, a.mass);
         a.distribute(&fx.ctx(), &stance, &b).unwrap();
         c.distribute(&fx.ctx(), &stance, &b).unwrap();
+        // Same optimum value (Clarabel stops at 1e-8 relative gap; the cost is
+        // nearly flat along ρ's null directions, so forces agree less tightly).
+        let (ja, jc) = (a.qp.objective(&a.rho), c.qp.objective(&c.rho));
+        assert!((ja - jc).abs() < 1e-6 * (1.0 + ja.abs()), "trial {trial}: objective {ja} vs {jc}");
         for k in 0..2 {
             let (fa, fc) = (a.forces()[k], c.forces()[k]);
-            assert!((fa - fc).norm() < 1e-3 * (1.0 + fa.norm()), "trial {trial} contact {k}: {fa} vs {fc}");
+            assert!((fa - fc).norm() < 2e-2 + 1e-4 * fa.norm(), "trial {trial} contact {k}: {fa} vs {fc}");
         }
     }
 }
