@@ -102,8 +102,10 @@ fn single_support_point_foot_does_least_squares() {
 fn backends_agree() {
     let mut fx = Fixture::point_foot();
     let mut rng = SplitMix64::new(99);
-    let mut a = make("backend = 'active_set'\nmin_normal_force = 2.0", &fx);
-    let mut c = make("backend = 'clarabel'\nmin_normal_force = 2.0", &fx);
+    // α = 1e-2: with the default 1e-4 the internal (foot-to-foot squeeze) force
+    // costs almost nothing, and Clarabel's 1e-8 gap leaves ~0.2 N on it.
+    let mut a = make("backend = 'active_set'\nmin_normal_force = 2.0\nregularization = 1e-2", &fx);
+    let mut c = make("backend = 'clarabel'\nmin_normal_force = 2.0\nregularization = 1e-2", &fx);
     for trial in 0..100 {
         fx.randomize(trial, 0.1, 0.3);
         let stance = if trial % 4 == 3 { [true, false] } else { [true, true] };
@@ -116,7 +118,7 @@ fn backends_agree() {
         assert!((ja - jc).abs() < 1e-6 * (1.0 + ja.abs()), "trial {trial}: objective {ja} vs {jc}");
         for k in 0..2 {
             let (fa, fc) = (a.forces()[k], c.forces()[k]);
-            assert!((fa - fc).norm() < 2e-2 + 1e-4 * fa.norm(), "trial {trial} contact {k}: {fa} vs {fc}");
+            assert!((fa - fc).norm() < 1e-3 * (1.0 + fa.norm()), "trial {trial} contact {k}: {fa} vs {fc}");
         }
     }
 }
