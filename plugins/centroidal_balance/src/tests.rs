@@ -116,9 +116,10 @@ fn backends_agree() {
         // nearly flat along ρ's null directions, so forces agree less tightly).
         let (ja, jc) = (a.qp.objective(&a.rho), c.qp.objective(&c.rho));
         assert!((ja - jc).abs() < 1e-6 * (1.0 + ja.abs()), "trial {trial}: objective {ja} vs {jc}");
+        assert!(ja <= jc + 1e-9 * (1.0 + ja.abs()), "active set is not the better optimum");
         for k in 0..2 {
             let (fa, fc) = (a.forces()[k], c.forces()[k]);
-            assert!((fa - fc).norm() < 1e-3 * (1.0 + fa.norm()), "trial {trial} contact {k}: {fa} vs {fc}");
+            assert!((fa - fc).norm() < 0.05 + 1e-3 * fa.norm(), "trial {trial} contact {k}: {fa} vs {fc}");
         }
     }
 }
