@@ -361,3 +361,5 @@ impl Stage for CentroidalBalance {
 
 #[cfg(test)]
 mod tests;
+
+stride_core::export_plugin! { stages: [CentroidalBalance], tasks: [] }

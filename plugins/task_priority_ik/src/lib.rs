@@ -35,7 +35,7 @@ use stride_core::algorithms::integrate;
 use stride_core::config::ConfigError;
 use stride_core::control::{ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, Task, TaskOutput, TickContext};
 use stride_core::robot::Robot;
-use wbc_tasks::linalg::{all_finite, sym_pinv};
+use wbc_tasks::linalg::{all_finite, gemm_into, sym_pinv};
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -172,9 +172,9 @@ impl TaskPriorityIk {
             s.task.update(ctx, frame, &mut s.out)?;
             let d = s.out.error.len();
             // J|pre = J N_{i−1},  J|pre† = J|preᵀ (J|pre J|preᵀ)⁺
-            s.jpre.gemm(1.0, &s.out.jacobian, &self.n, 0.0);
+            gemm_into(&mut s.jpre, 1.0, &s.out.jacobian, &self.n, 0.0);
             s.jpre.transpose_to(&mut s.jpre_t);
-            s.a.gemm(1.0, &s.jpre, &s.jpre_t, 0.0);
+            gemm_into(&mut s.a, 1.0, &s.jpre, &s.jpre_t, 0.0);
             match sym_pinv(&mut s.a, &mut s.v, &mut s.ainv, d, self.threshold, self.damping) {
                 None => {
                     self.task_failures += 1;
@@ -200,9 +200,9 @@ impl TaskPriorityIk {
             s.y.gemv(1.0, &s.ainv, &s.r, 0.0);
             self.qdd.gemv(1.0, &s.jpre_t, &s.y, 1.0);
             // N_i = N_{i−1} − (N_{i−1} J|preᵀ) (J|pre J|preᵀ)⁺ J|pre
-            s.x.gemm(1.0, &s.ainv, &s.jpre, 0.0);
-            s.t.gemm(1.0, &self.n, &s.jpre_t, 0.0);
-            self.n.gemm(-1.0, &s.t, &s.x, 1.0);
+            gemm_into(&mut s.x, 1.0, &s.ainv, &s.jpre, 0.0);
+            gemm_into(&mut s.t, 1.0, &self.n, &s.jpre_t, 0.0);
+            gemm_into(&mut self.n, -1.0, &s.t, &s.x, 1.0);
         }
         Ok(all_finite(self.dq.as_slice()) && all_finite(self.qd.as_slice()) && all_finite(self.qdd.as_slice()))
     }
@@ -267,3 +267,5 @@ impl Stage for TaskPriorityIk {
 
 #[cfg(test)]
 mod tests;
+
+stride_core::export_plugin! { stages: [TaskPriorityIk], tasks: [] }

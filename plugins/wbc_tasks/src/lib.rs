@@ -56,3 +56,5 @@ pub fn create_task(kind: &str, params: &Params, robot: &Robot) -> Option<Result<
         _ => return None,
     })
 }
+
+stride_core::export_plugin! { stages: [], tasks: [ContactTask, FramePositionTask, BodyOrientationTask, ComTask, JointPostureTask] }

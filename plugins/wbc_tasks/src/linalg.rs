@@ -139,6 +139,22 @@ pub fn sym_pinv(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, out: &mut DMatrix<f6
     Some(rank)
 }
 
+/// `out = α a b + β out`, plain loops: nalgebra's dynamic `gemm` goes through
+/// `matrixmultiply`, which allocates packing buffers above small sizes.
+pub fn gemm_into(out: &mut DMatrix<f64>, alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64) {
+    let (m, k, n) = (a.nrows(), a.ncols(), b.ncols());
+    debug_assert!(b.nrows() == k && out.nrows() == m && out.ncols() == n);
+    for j in 0..n {
+        for i in 0..m {
+            let mut s = 0.0;
+            for l in 0..k {
+                s += a[(i, l)] * b[(l, j)];
+            }
+            out[(i, j)] = if beta == 0.0 { alpha * s } else { alpha * s + beta * out[(i, j)] };
+        }
+    }
+}
+
 /// Whether every entry is finite.
 pub fn all_finite(s: &[f64]) -> bool {
     s.iter().all(|x| x.is_finite())

@@ -376,3 +376,5 @@ impl Stage for Wbic {
 
 #[cfg(test)]
 mod tests;
+
+stride_core::export_plugin! { stages: [Wbic], tasks: [] }
