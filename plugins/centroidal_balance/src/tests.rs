@@ -4,7 +4,7 @@ use wbc_tasks::cone::in_pyramid;
 use wbc_tasks::testing::{Fixture, median_us, with_params};
 
 fn make(params: &str, fx: &Fixture) -> CentroidalBalance {
-    with_params(params, |p| CentroidalBalance::create(p, &fx.robot)).expect("create")
+    with_params(params, &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).expect("create")
 }
 
 fn random_wrench(rng: &mut SplitMix64, mass: f64) -> Vector6<f64> {
@@ -152,7 +152,7 @@ fn standing_holds_the_weight_and_bad_input_falls_back() {
 fn bad_params_rejected() {
     let fx = Fixture::point_foot();
     for bad in ["mu = 0.0", "edges = 2", "regularization = 0.0", "min_normal_force = 10.0\nmax_normal_force = 5.0", "backend = 'osqp'", "com_kp = [1, 2]", "foo = 1"] {
-        assert!(with_params(bad, |p| CentroidalBalance::create(p, &fx.robot)).is_err(), "{bad} accepted");
+        assert!(with_params(bad, &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).is_err(), "{bad} accepted");
     }
 }
 

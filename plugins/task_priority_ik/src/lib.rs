@@ -19,9 +19,11 @@
 //!   does), so that a task already fixed by higher priorities neither blows
 //!   up nor leaks into them.
 //! - `damping = 0`: λ, added as `1 / (σ² + λ²)` on the kept singular values.
-//! - `tasks = [ { kind = "contact", … }, … ]`: the stack, highest priority
-//!   first; each table is a task kind of `wbc_tasks` plus its own parameters.
-//!   Default (the seed's four tasks, plus a posture task in what is left):
+//!
+//! The stack is the stage's `[[stages.tasks]]` in the config (highest
+//! priority first; each entry a task kind from any plug-in, e.g. `wbc_tasks`,
+//! plus its own parameters). Without one, the seed's four tasks plus a
+//! posture task in what is left:
 //!   `contact` (stance contacts) → `body_orientation` → `com` →
 //!   `frame_position` per contact (while it swings) → `joint_posture`.
 //!
@@ -44,8 +46,6 @@ struct IkParams {
     damping: f64,
     #[serde(default = "default_threshold")]
     singular_threshold: f64,
-    #[serde(default)]
-    tasks: Option<Vec<toml::Table>>,
 }
 
 fn default_threshold() -> f64 {
@@ -220,19 +220,19 @@ impl StagePlugin for TaskPriorityIk {
         if !(p.singular_threshold > 0.0 && p.singular_threshold.is_finite()) {
             return Err(params.error(&format!("{}.singular_threshold", params.key), "singular_threshold must be finite and > 0"));
         }
-        let tables = p.tasks.unwrap_or_else(|| default_stack(robot));
-        let mut tasks = Vec::with_capacity(tables.len());
-        for (i, t) in tables.iter().enumerate() {
-            let key = format!("{}.tasks[{i}]", params.key);
-            let mut table = t.clone();
-            let kind = match table.remove("kind") {
-                Some(toml::Value::String(k)) => k,
-                _ => return Err(params.error(&format!("{key}.kind"), format!("each task needs `kind = \"…\"`, one of {:?}", wbc_tasks::TASK_KINDS))),
-            };
-            let sub = Params { table: &table, file: params.file, text: params.text, span: params.span.clone(), key: &key };
-            match wbc_tasks::create_task(&kind, &sub, robot) {
-                Some(task) => tasks.push(task?),
-                None => return Err(params.error(&format!("{key}.kind"), format!("unknown task kind '{kind}', expected one of {:?}", wbc_tasks::TASK_KINDS))),
+        // The stack comes from the config's `[[stages.tasks]]`, built by the
+        // framework from whichever plug-ins export the task kinds; without
+        // one, the seed's stack from `wbc_tasks`.
+        let mut tasks = params.take_tasks();
+        if tasks.is_empty() {
+            for (i, mut table) in default_stack(robot).into_iter().enumerate() {
+                let key = format!("{}.default_tasks[{i}]", params.key);
+                let kind = table.remove("kind").and_then(|k| k.as_str().map(str::to_string)).unwrap_or_default();
+                let sub = Params::new(&table, params.file, params.text, params.span.clone(), &key);
+                match wbc_tasks::create_task(&kind, &sub, robot) {
+                    Some(task) => tasks.push(task?),
+                    None => return Err(params.error(&key, format!("unknown task kind '{kind}'"))),
+                }
             }
         }
         Ok(Self::from_tasks(tasks, p.singular_threshold, p.damping, robot.model.nv))

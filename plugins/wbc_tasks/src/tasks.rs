@@ -443,7 +443,7 @@ mod tests {
             let mut text = k.to_string();
             let kind = text.split('\'').nth(1).unwrap().to_string();
             text = text.replacen(&format!("kind = '{kind}'"), "", 1);
-            let mut task = with_params(&text, |p| crate::create_task(&kind, p, &fx.robot).unwrap()).unwrap();
+            let mut task = with_params(&text, &fx.robot, |p| crate::create_task(&kind, p, &fx.robot).unwrap()).unwrap();
             let mut a = TaskOutput::new(task.dim(), fx.robot.model.nv);
             let mut b = a.clone();
             fx.set(&q0, &v0);

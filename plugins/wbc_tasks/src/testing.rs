@@ -100,10 +100,22 @@ impl Fixture {
     }
 }
 
-/// Calls `f` with [`Params`] parsed from `text` (a TOML table body).
-pub fn with_params<R>(text: &str, f: impl FnOnce(&Params) -> R) -> R {
-    let table: toml::Table = text.parse().expect("test TOML parses");
-    let params = Params { table: &table, file: Path::new("test.toml"), text, span: 0..text.len(), key: "params" };
+/// Calls `f` with [`Params`] parsed from `text` (a TOML table body). A
+/// `tasks = [...]` array becomes the stage's task stack, built from this
+/// crate's task kinds as the framework builds `[[stages.tasks]]`.
+pub fn with_params<R>(text: &str, robot: &stride_core::robot::Robot, f: impl FnOnce(&Params) -> R) -> R {
+    let mut table: toml::Table = text.parse().expect("test TOML parses");
+    let mut tasks = Vec::new();
+    if let Some(toml::Value::Array(list)) = table.remove("tasks") {
+        for (i, t) in list.into_iter().enumerate() {
+            let mut t = t.as_table().expect("task table").clone();
+            let kind = t.remove("kind").and_then(|k| k.as_str().map(str::to_string)).expect("task kind");
+            let key = format!("tasks[{i}]");
+            let sub = Params::new(&t, Path::new("test.toml"), text, 0..text.len(), &key);
+            tasks.push(crate::create_task(&kind, &sub, robot).expect("known kind").expect("task builds"));
+        }
+    }
+    let params = Params::new(&table, Path::new("test.toml"), text, 0..text.len(), "params").with_tasks(tasks);
     f(&params)
 }
 

@@ -6,7 +6,7 @@ use wbc_tasks::cone::in_pyramid;
 use wbc_tasks::testing::{Fixture, median_us, with_params};
 
 fn make(params: &str, fx: &Fixture) -> Wbic {
-    with_params(params, |p| Wbic::create(p, &fx.robot)).expect("create")
+    with_params(params, &fx.robot, |p| Wbic::create(p, &fx.robot)).expect("create")
 }
 
 /// A frame with random references and random (possibly out-of-cone) forces.
@@ -140,16 +140,16 @@ fn infeasible_or_bad_targets_fall_back_without_nan() {
     w.process(&fx.ctx(), &mut frame).unwrap();
     assert!(frame.command.tau_ff.iter().all(|t| t.is_finite()));
     // min > max normal force is rejected at creation.
-    assert!(with_params("min_normal_force = 10.0\nmax_normal_force = 1.0", |p| Wbic::create(p, &fx.robot)).is_err());
-    assert!(with_params("kp = 1.0", |p| Wbic::create(p, &fx.robot)).is_err());
+    assert!(with_params("min_normal_force = 10.0\nmax_normal_force = 1.0", &fx.robot, |p| Wbic::create(p, &fx.robot)).is_err());
+    assert!(with_params("kp = 1.0", &fx.robot, |p| Wbic::create(p, &fx.robot)).is_err());
 }
 
 /// Balance → IK → WBIC at the standing posture: gravity compensation, feet still.
 #[test]
 fn pipeline_standing_point_foot() {
     let fx = Fixture::point_foot();
-    let mut bal = with_params("", |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
-    let mut ik = with_params("", |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
+    let mut bal = with_params("", &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
+    let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
     let mut w = make("", &fx);
     let mut frame = fx.frame();
     bal.process(&fx.ctx(), &mut frame).unwrap();
@@ -168,8 +168,8 @@ fn pipeline_standing_point_foot() {
 fn runs_on_the_wheel_legged_humanoid() {
     let mut fx = Fixture::new("wheel_legged_humanoid");
     fx.randomize(3, 0.03, 0.1);
-    let mut bal = with_params("cone_frame = 'contact'", |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
-    let mut ik = with_params("", |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
+    let mut bal = with_params("cone_frame = 'contact'", &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
+    let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
     let mut w = make("cone_frame = 'contact'", &fx);
     let mut frame = fx.frame();
     bal.process(&fx.ctx(), &mut frame).unwrap();

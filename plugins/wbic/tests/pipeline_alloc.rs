@@ -37,9 +37,9 @@ static GLOBAL: Counting = Counting;
 fn pipeline_process_does_not_allocate() {
     let mut fx = Fixture::point_foot();
     fx.randomize(4, 0.03, 0.2);
-    let mut bal = with_params("", |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
-    let mut ik = with_params("", |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
-    let mut w = with_params("", |p| Wbic::create(p, &fx.robot)).unwrap();
+    let mut bal = with_params("", &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
+    let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
+    let mut w = with_params("", &fx.robot, |p| Wbic::create(p, &fx.robot)).unwrap();
     let mut frame = fx.frame();
     frame.plan.com += Vector3::new(0.01, 0.0, -0.01);
     let ctx = fx.ctx();
