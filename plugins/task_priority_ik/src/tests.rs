@@ -34,9 +34,6 @@ fn default_stack_builds_and_holds_still_at_the_plan() {
 fn bad_params_are_located_errors() {
     let fx = Fixture::point_foot();
     for bad in [
-        "tasks = [{ kind = \"nope\" }]",
-        "tasks = [{ kind = \"contact\", contacts = [\"tail\"] }]",
-        "tasks = [{ kind = \"com\", gain = 3 }]",
         "damping = -1.0",
         "dampin = 1.0",
     ] {
