@@ -3,6 +3,7 @@
 //! Exit status: 0 on success, 1 when a run failed (fault, safe mode), 2 on bad input.
 
 mod commands;
+mod run;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -27,6 +28,28 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
     },
+    /// Run a config: the controller against the MuJoCo bridge (or an external one) over zenoh.
+    Run {
+        config: std::path::PathBuf,
+        /// Override a key: KEY=VALUE (VALUE is a TOML value). Repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Run length in simulated seconds (overrides duration_s).
+        #[arg(long)]
+        duration: Option<f64>,
+        /// Run the bridge in real time instead of lockstep.
+        #[arg(long)]
+        realtime: bool,
+        /// Open the MuJoCo viewer (where a display exists).
+        #[arg(long)]
+        viewer: bool,
+        /// Run folder (default runs/<timestamp>-<config>/).
+        #[arg(long)]
+        out: Option<std::path::PathBuf>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// List the plug-ins found (config dirs, STRIDE_PLUGIN_PATH, the stride binary's directory).
     Plugins {
         /// Extra directories to search first.
@@ -50,6 +73,9 @@ fn main() -> ExitCode {
         Command::Robot(cmd) => commands::robot::run(cmd),
         Command::Check { configs, overrides } => commands::check::run(&configs, &overrides),
         Command::Plugins { paths } => commands::plugins::run(&paths),
+        Command::Run { config, overrides, duration, realtime, viewer, out, quiet } => {
+            commands::run::run(commands::run::RunOptions { config, overrides, duration, realtime, viewer, out, quiet })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -196,6 +196,7 @@ impl Controller {
         s.tick_ns = self.last_tick_ns;
         s.stage_ns.copy_from_slice(&self.last_stage_ns);
         s.safe_mode = self.safe_mode;
+        s.faults = self.faults.len() as u32;
         s.q.copy_from_slice(&state.q);
         s.v.copy_from_slice(&state.v);
         s.tau.copy_from_slice(&self.frame.command.tau_ff);

@@ -15,6 +15,8 @@ pub struct TelemetrySample {
     pub tick_ns: u64,
     pub stage_ns: Vec<u64>,
     pub safe_mode: bool,
+    /// Faults recorded so far.
+    pub faults: u32,
     pub q: Vec<f64>,
     pub v: Vec<f64>,
     /// The command's feed-forward torques.

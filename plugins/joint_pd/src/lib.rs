@@ -1,7 +1,9 @@
 //! `joint_pd`: a joint controller that tracks, per joint,
 //! `q_des(t) = q₀ + A sin(2π f t + φ)` (q₀ the standing posture) with the
-//! bridge's joint PD, `τ = τ_ff + k_p (q_des − q) + k_d (q̇_des − q̇)`, and
-//! optional gravity compensation `τ_ff = g_j(q)` (the actuated rows of g).
+//! bridge's joint PD, `τ = τ_ff + k_p (q_des − q) + k_d (q̇_des − q̇)`, and a
+//! feed-forward `τ_ff`: none, gravity `g_j(q)`, or inverse dynamics
+//! `M_jj(q) q̈_des + h_j(q, q̇)` (the actuated rows; exact when the base is
+//! fixed).
 //!
 //! ```toml
 //! [[stages]]
@@ -11,7 +13,7 @@
 //! amplitude = 0.3             # rad, one value or one per joint
 //! frequency_hz = 0.5          # one value or one per joint
 //! phase = 0.0                 # rad, one value or one per joint
-//! gravity_compensation = true
+//! feedforward = "inverse_dynamics"   # "none" | "gravity" | "inverse_dynamics"
 //! # kp = [..], kd = [..]      # default: the robot's gains (robot.toml)
 //! ```
 
@@ -49,9 +51,19 @@ struct JointPdParams {
     #[serde(default = "zero")]
     phase: PerJoint,
     #[serde(default)]
-    gravity_compensation: bool,
+    feedforward: Feedforward,
     kp: Option<Vec<f64>>,
     kd: Option<Vec<f64>>,
+}
+
+/// The feed-forward torque.
+#[derive(Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+enum Feedforward {
+    #[default]
+    None,
+    Gravity,
+    InverseDynamics,
 }
 
 fn zero() -> PerJoint {
@@ -66,7 +78,7 @@ pub struct JointPd {
     phase: Vec<f64>,
     kp: Vec<f64>,
     kd: Vec<f64>,
-    gravity_compensation: bool,
+    feedforward: Feedforward,
 }
 
 impl StagePlugin for JointPd {
@@ -87,16 +99,17 @@ impl StagePlugin for JointPd {
             phase: p.phase.expand(n, "phase", params)?,
             kp: gains(&p.kp, "kp", |j| j.kp)?,
             kd: gains(&p.kd, "kd", |j| j.kd)?,
-            gravity_compensation: p.gravity_compensation,
+            feedforward: p.feedforward,
         })
     }
 }
 
 impl JointPd {
-    /// Desired position and velocity of joint `j` at time `t`.
-    pub fn reference(&self, j: usize, t: f64) -> (f64, f64) {
-        let arg = self.omega[j] * t + self.phase[j];
-        (self.center[j] + self.amplitude[j] * arg.sin(), self.amplitude[j] * self.omega[j] * arg.cos())
+    /// Desired position, velocity and acceleration of joint `j` at time `t`.
+    pub fn reference(&self, j: usize, t: f64) -> (f64, f64, f64) {
+        let (a, w) = (self.amplitude[j], self.omega[j]);
+        let (s, c) = (w * t + self.phase[j]).sin_cos();
+        (self.center[j] + a * s, a * w * c, -a * w * w * s)
     }
 }
 
@@ -104,14 +117,22 @@ impl Stage for JointPd {
     fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
         let cmd = &mut frame.command;
         cmd.mode = CommandMode::Torque;
-        let gravity = &ctx.dynamics.data.gravity_torque;
-        for j in 0..self.center.len() {
-            let (q, qd) = self.reference(j, ctx.time);
+        let d = &ctx.dynamics.data;
+        let n = self.center.len();
+        for j in 0..n {
+            let (q, qd, _) = self.reference(j, ctx.time);
             cmd.q_des[j] = q;
             cmd.qd_des[j] = qd;
             cmd.kp[j] = self.kp[j];
             cmd.kd[j] = self.kd[j];
-            cmd.tau_ff[j] = if self.gravity_compensation { gravity[6 + j] } else { 0.0 };
+            cmd.tau_ff[j] = match self.feedforward {
+                Feedforward::None => 0.0,
+                Feedforward::Gravity => d.gravity_torque[6 + j],
+                Feedforward::InverseDynamics => {
+                    let inertial: f64 = (0..n).map(|k| d.mass_matrix[(6 + j, 6 + k)] * self.reference(k, ctx.time).2).sum();
+                    inertial + d.nle[6 + j]
+                }
+            };
         }
         Ok(())
     }

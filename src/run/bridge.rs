@@ -1,0 +1,97 @@
+//! The MuJoCo bridge as a child process of `stride run`: started with the
+//! run's settings, its output kept in the run folder, killed when the run
+//! ends (also on Ctrl-C and on panic, through `Drop`).
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use stride_core::config::run::{BridgeMode, RunConfig};
+use stride_core::robot::Robot;
+
+/// A running bridge process.
+pub struct BridgeProcess {
+    child: Child,
+}
+
+/// Where the Python package `stride_mujoco` lives.
+fn bridge_package_dir() -> PathBuf {
+    let local = Path::new("bridges/mujoco");
+    if local.join("stride_mujoco").is_dir() {
+        return local.to_path_buf();
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("bridges/mujoco")
+}
+
+/// The interpreter: the config's, else the repo's `.venv`, else `python3`.
+fn python(cfg: &RunConfig) -> PathBuf {
+    if let Some(p) = &cfg.bridge.python {
+        return p.clone();
+    }
+    for root in [Path::new("."), Path::new(env!("CARGO_MANIFEST_DIR"))] {
+        let venv = root.join(".venv/bin/python");
+        if venv.is_file() {
+            return venv;
+        }
+    }
+    PathBuf::from("python3")
+}
+
+impl BridgeProcess {
+    /// Starts `python -m stride_mujoco` for `robot` (connecting to `endpoint`),
+    /// logging to `log`.
+    pub fn spawn(cfg: &RunConfig, robot: &Robot, id: &str, endpoint: &str, duration: f64, viewer: bool, log: &Path) -> std::io::Result<Self> {
+        let mut q0: Vec<f64> = robot.standing_q.iter().copied().collect();
+        if let Some(h) = cfg.bridge.initial_height {
+            q0[2] = h;
+        }
+        let pushes: Vec<serde_json::Value> = cfg
+            .scenario
+            .push
+            .iter()
+            .map(|p| {
+                let body = p.body.clone().unwrap_or_else(|| robot.model.frames[robot.base_frame].name.clone());
+                serde_json::json!({ "at_s": p.at_s, "force_n": p.force_n, "duration_s": p.duration_s, "body": body })
+            })
+            .collect();
+        let mut cmd = Command::new(python(cfg));
+        cmd.arg("-m")
+            .arg("stride_mujoco")
+            .arg("--robot")
+            .arg(&robot.dir)
+            .args(["--id", id, "--key-prefix", &cfg.transport.key_prefix, "--connect", endpoint])
+            .args(["--mode", if cfg.bridge.mode == BridgeMode::Realtime { "realtime" } else { "lockstep" }])
+            .args(["--control-dt", &format!("{}", 1.0 / cfg.rate_hz)])
+            .args(["--initial-q", &serde_json::to_string(&q0).expect("numbers")])
+            .args(["--pushes", &serde_json::to_string(&pushes).expect("json")])
+            .args(["--duration", &format!("{}", duration + 1.0)])
+            .args(["--watchdog-ms", &format!("{}", cfg.bridge.watchdog_ms)]);
+        if cfg.bridge.fixed_base {
+            cmd.arg("--fixed-base");
+        }
+        if viewer {
+            cmd.arg("--viewer");
+        }
+        let pkg = bridge_package_dir();
+        let pythonpath = match std::env::var_os("PYTHONPATH") {
+            Some(p) => std::env::join_paths(std::iter::once(pkg).chain(std::env::split_paths(&p))).unwrap_or_default(),
+            None => pkg.into_os_string(),
+        };
+        let out = std::fs::File::create(log)?;
+        let err = out.try_clone()?;
+        let child = cmd.env("PYTHONPATH", pythonpath).stdin(Stdio::null()).stdout(out).stderr(err).spawn()?;
+        Ok(BridgeProcess { child })
+    }
+
+    /// Whether the process has exited (and how).
+    pub fn exited(&mut self) -> Option<std::process::ExitStatus> {
+        self.child.try_wait().ok().flatten()
+    }
+}
+
+impl Drop for BridgeProcess {
+    fn drop(&mut self) {
+        if self.child.try_wait().ok().flatten().is_none() {
+            let _ = self.child.kill();
+        }
+        let _ = self.child.wait();
+    }
+}
