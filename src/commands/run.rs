@@ -91,6 +91,30 @@ fn tilt(q: &[f64]) -> f64 {
     r[(2, 2)].clamp(-1.0, 1.0).acos()
 }
 
+/// **read**: the next state, waiting at most `wait` — or only `watchdog`
+/// once the bridge is gone (its process exited or its liveliness token vanished).
+fn read_state(link: &mut BridgeLink, state: &mut State, bridge: &mut Option<BridgeProcess>, wait: Duration, watchdog: Duration, tick: u64, time_s: f64) -> Result<(), Fault> {
+    let start = Instant::now();
+    let fault = |message: String| Fault { tick, time_s, source: "watchdog".into(), message };
+    loop {
+        match link.recv_state(state, watchdog) {
+            Ok(()) => return Ok(()),
+            Err(TransportError::Timeout(_)) => {
+                if let Some(status) = bridge.as_mut().and_then(|b| b.exited()) {
+                    return Err(fault(format!("no state from the bridge within {} ms: its process exited ({status})", watchdog.as_millis())));
+                }
+                if !link.bridge_alive() {
+                    return Err(fault(format!("no state from the bridge within {} ms: its liveliness token is gone", watchdog.as_millis())));
+                }
+                if start.elapsed() >= wait {
+                    return Err(fault(format!("no state from the bridge within {} ms (it is still alive)", wait.as_millis())));
+                }
+            }
+            Err(e) => return Err(Fault { tick, time_s, source: "transport".into(), message: e.to_string() }),
+        }
+    }
+}
+
 type LoopResult = Result<(End, RunStats, serde_json::Value), String>;
 
 fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts: &RunOptions) -> LoopResult {
@@ -154,6 +178,10 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     controller.start().map_err(|f| format!("{}: {}", f.source, f.message))?;
     let scenario = Scenario::new(cfg.scenario.clone());
     let watchdog = Duration::from_secs_f64(cfg.bridge.watchdog_ms / 1000.0);
+    let wait = match cfg.bridge.mode {
+        BridgeMode::Lockstep => Duration::from_secs_f64(cfg.bridge.lockstep_timeout_ms.max(cfg.bridge.watchdog_ms) / 1000.0),
+        BridgeMode::Realtime => watchdog,
+    };
     let mut state = State::with_dims(robot.model.nq, robot.model.nv, robot.joints.len(), 0);
     let mut fell_at: Option<f64> = None;
     let mut safe_since: Option<f64> = None;
@@ -162,22 +190,9 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         if interrupted.load(Ordering::Acquire) {
             break End::Interrupted;
         }
-        match link.recv_state(&mut state, watchdog) {
-            Ok(()) => {}
-            Err(TransportError::Timeout(_)) => {
-                let alive = if link.bridge_alive() { "its liveliness token is still there" } else { "its liveliness token is gone" };
-                controller.enter_safe_mode(Fault {
-                    tick: controller.ticks,
-                    time_s: last_time,
-                    source: "watchdog".into(),
-                    message: format!("no state from the bridge within {} ms ({alive})", cfg.bridge.watchdog_ms),
-                });
-                break End::Faulted;
-            }
-            Err(e) => {
-                controller.enter_safe_mode(Fault { tick: controller.ticks, time_s: last_time, source: "transport".into(), message: e.to_string() });
-                break End::Faulted;
-            }
+        if let Err(fault) = read_state(&mut link, &mut state, &mut bridge, wait, watchdog, controller.ticks, last_time) {
+            controller.enter_safe_mode(fault);
+            break End::Faulted;
         }
         last_time = state.stamp;
         let live = cmd_vel.latest().filter(|(_, age)| *age < Duration::from_millis(500)).map(|(v, _)| [v.vx, v.vy, v.yaw_rate]);

@@ -61,6 +61,11 @@ pub struct BridgeConfig {
     /// bridge applies damping after the same time without a command.
     #[serde(default = "default_watchdog")]
     pub watchdog_ms: f64,
+    /// In lockstep, a slow simulator is not a dead one: the controller keeps
+    /// waiting while the bridge is alive (process running, liveliness token
+    /// present), up to this long [ms].
+    #[serde(default = "default_lockstep_timeout")]
+    pub lockstep_timeout_ms: f64,
     /// Robot instance id in the key space (default: the robot's name).
     pub id: Option<String>,
     /// Python interpreter for the MuJoCo bridge (default: `.venv/bin/python`, else `python3`).
@@ -75,6 +80,7 @@ impl Default for BridgeConfig {
             fixed_base: false,
             initial_height: None,
             watchdog_ms: default_watchdog(),
+            lockstep_timeout_ms: default_lockstep_timeout(),
             id: None,
             python: None,
         }
@@ -87,6 +93,10 @@ fn default_bridge_kind() -> BridgeKind {
 
 fn default_watchdog() -> f64 {
     50.0
+}
+
+fn default_lockstep_timeout() -> f64 {
+    2000.0
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
@@ -290,7 +300,8 @@ pub const SCHEMA: &[SchemaKey] = &[
     key("bridge.mode", "\"lockstep\" | \"realtime\"", "\"lockstep\"", "lockstep: the simulator steps when the command arrives (deterministic); realtime: wall clock"),
     key("bridge.fixed_base", "bool", "false", "weld the base to the world at the initial pose"),
     key("bridge.initial_height", "float", "standing height", "initial base height [m]"),
-    key("bridge.watchdog_ms", "float", "50.0", "no state within this time stops the controller; no command within it makes the bridge damp the joints"),
+    key("bridge.watchdog_ms", "float", "50.0", "no state within this time stops the controller (in lockstep: once the bridge is gone); no command within it makes the bridge damp the joints"),
+    key("bridge.lockstep_timeout_ms", "float", "2000.0", "in lockstep, how long the controller waits for a state while the bridge is alive"),
     key("bridge.id", "string", "robot name", "robot instance id in the zenoh key space"),
     key("bridge.python", "path", ".venv/bin/python", "Python interpreter for the MuJoCo bridge"),
     key("transport.mode", "\"peer\" | \"client\"", "\"peer\"", "zenoh session mode"),
