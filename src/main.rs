@@ -50,6 +50,40 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Live view of a running controller's telemetry (tick rate, latency per stage, base state, contacts, safe mode, faults).
+    Monitor {
+        /// Robot instance id (the robot's name unless the run set bridge.id).
+        #[arg(long, default_value = "point_foot")]
+        robot: String,
+        /// zenoh endpoint of the controller.
+        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+        connect: String,
+        #[arg(long, default_value = "stride")]
+        key_prefix: String,
+        /// Print one snapshot after --window seconds and exit.
+        #[arg(long)]
+        once: bool,
+        #[arg(long, default_value_t = 1.0)]
+        window: f64,
+        /// Give up after this many seconds without telemetry.
+        #[arg(long, default_value_t = 10.0)]
+        timeout: f64,
+    },
+    /// Send a velocity command [vx, vy, yaw_rate] to a running controller.
+    CmdVel {
+        vx: f64,
+        vy: f64,
+        yaw_rate: f64,
+        #[arg(long, default_value = "point_foot")]
+        robot: String,
+        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
+        connect: String,
+        #[arg(long, default_value = "stride")]
+        key_prefix: String,
+        /// Keep sending for this many seconds (commands older than 0.5 s are dropped).
+        #[arg(long = "for", default_value_t = 1.0)]
+        hold: f64,
+    },
     /// List the plug-ins found (config dirs, STRIDE_PLUGIN_PATH, the stride binary's directory).
     Plugins {
         /// Extra directories to search first.
@@ -73,6 +107,21 @@ fn main() -> ExitCode {
         Command::Robot(cmd) => commands::robot::run(cmd),
         Command::Check { configs, overrides } => commands::check::run(&configs, &overrides),
         Command::Plugins { paths } => commands::plugins::run(&paths),
+        Command::Monitor { robot, connect, key_prefix, once, window, timeout } => commands::monitor::monitor(commands::monitor::MonitorOptions {
+            robot,
+            connect,
+            key_prefix,
+            once,
+            window: std::time::Duration::from_secs_f64(window.max(0.0)),
+            timeout: std::time::Duration::from_secs_f64(timeout.max(0.1)),
+        }),
+        Command::CmdVel { vx, vy, yaw_rate, robot, connect, key_prefix, hold } => commands::monitor::cmd_vel(commands::monitor::CmdVelOptions {
+            velocity: [vx, vy, yaw_rate],
+            robot,
+            connect,
+            key_prefix,
+            hold: std::time::Duration::from_secs_f64(hold.max(0.0)),
+        }),
         Command::Run { config, overrides, duration, realtime, viewer, out, quiet } => {
             commands::run::run(commands::run::RunOptions { config, overrides, duration, realtime, viewer, out, quiet })
         }

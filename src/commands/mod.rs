@@ -1,6 +1,7 @@
 //! One module per `stride` subcommand.
 
 pub mod check;
+pub mod monitor;
 pub mod plugins;
 pub mod robot;
 pub mod run;

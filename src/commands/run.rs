@@ -22,6 +22,7 @@ use stride_core::scheduler::safety::Fault;
 use stride_core::scheduler::telemetry::telemetry_queue;
 use stride_core::scheduler::{Controller, Scenario, build_controller};
 use stride_core::wire::{self, State};
+use stride_zenoh::zenoh::Wait;
 use stride_zenoh::{BridgeLink, CmdVelSubscriber, ConfigQueryable, Keys, TelemetryPublisher, TransportError, open_session};
 
 /// Options of `stride run`.
@@ -176,6 +177,7 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     });
 
     controller.start().map_err(|f| format!("{}: {}", f.source, f.message))?;
+    let wall_start = Instant::now();
     let scenario = Scenario::new(cfg.scenario.clone());
     let watchdog = Duration::from_secs_f64(cfg.bridge.watchdog_ms / 1000.0);
     let wait = match cfg.bridge.mode {
@@ -186,6 +188,8 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     let mut fell_at: Option<f64> = None;
     let mut safe_since: Option<f64> = None;
     let mut last_time = 0.0;
+    let fault_key = format!("{}/controller/event", keys.root);
+    let mut faults_published = 0;
     let end = loop {
         if interrupted.load(Ordering::Acquire) {
             break End::Interrupted;
@@ -206,6 +210,13 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
             controller.enter_safe_mode(Fault { tick: controller.ticks, time_s: state.stamp, source: "transport".into(), message: e.to_string() });
         }
         queue.push(|s| controller.fill_telemetry(&state, &operator, s));
+        if controller.faults.len() > faults_published {
+            // A fault (rare, the run is ending): tell monitors why.
+            for f in &controller.faults[faults_published..] {
+                let _ = session.put(&fault_key, format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message)).wait();
+            }
+            faults_published = controller.faults.len();
+        }
         if fell_at.is_none() && !cfg.bridge.fixed_base && (state.q[2] < cfg.safety.min_base_height || tilt(&state.q) > cfg.safety.max_tilt) {
             fell_at = Some(state.stamp);
             controller.enter_safe_mode(Fault {
@@ -234,12 +245,18 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     if let Some(bar) = &progress {
         bar.finish_and_clear();
     }
+    for f in &controller.faults[faults_published..] {
+        let _ = session.put(&fault_key, format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message)).wait();
+    }
     stop.store(true, Ordering::Release);
     let stats = consumer.join().map_err(|_| "the telemetry thread panicked".to_string())?.map_err(|e| format!("telemetry log: {e}"))?;
     let link_stats = link.stats();
     drop(link);
     drop(bridge.take());
+    let wall_s = wall_start.elapsed().as_secs_f64();
     let extra = json!({
+        "wall_s": wall_s,
+        "ticks_per_s": controller.ticks as f64 / wall_s.max(1e-9),
         "fell": fell_at.is_some(),
         "fall_time_s": fell_at,
         "telemetry_dropped": queue.dropped,
