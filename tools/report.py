@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -150,8 +149,8 @@ def annotate_pushes(ax, run: Run):
         mag = float(np.linalg.norm(f)) if f.size else 0.0
         ok = p.get("recovered")
         txt = f"{mag:.0f} N" + ("" if ok is None else (" ✓" if ok else " ✗"))
-        ax.annotate(txt, (p["at_s"], 1.0), xycoords=("data", "axes fraction"), xytext=(2, -10),
-                    textcoords="offset points", fontsize=8, color="tab:orange", va="top")
+        ax.annotate("push " + txt, (p["at_s"], 0.0), xycoords=("data", "axes fraction"), xytext=(3, 3),
+                    textcoords="offset points", fontsize=8, color="darkorange", va="bottom", fontweight="bold")
 
 
 def title_of(run: Run, what: str) -> str:
@@ -172,7 +171,14 @@ def save(fig, path: str):
 # --------------------------------------------------------------------------- figures
 
 def fig_top_view(run: Run, out: str):
-    fig, ax = plt.subplots(figsize=(10, 6.5), layout="constrained")
+    # size the figure to the path so a long straight walk is not a sliver in a square
+    xs = np.concatenate([run.col("com_x")] + [run.col(c + "_pos_x") for c in run.contacts])
+    ys = np.concatenate([run.col("com_y")] + [run.col(c + "_pos_y") for c in run.contacts])
+    dx = max(float(np.nanmax(xs) - np.nanmin(xs)), 0.2)
+    dy = max(float(np.nanmax(ys) - np.nanmin(ys)), 0.2)
+    width = 14.0 if dx / dy > 4 else 10.0
+    height = float(np.clip(width * dy / dx * 1.15, 3.0, 8.0)) + 1.6  # + room for the legend below
+    fig, ax = plt.subplots(figsize=(width, height), layout="constrained")
     ax.plot(run.col("com_x"), run.col("com_y"), color="black", lw=1.5, label="CoM")
     if run.has("dcm_x", "dcm_y"):
         ax.plot(run.cols["dcm_x"], run.cols["dcm_y"], color="tab:red", lw=1, alpha=0.8, ls="--", label="DCM")
@@ -193,6 +199,8 @@ def fig_top_view(run: Run, out: str):
         ax.scatter(px[td], py[td], marker=m, s=70, facecolor=col, edgecolor="black", lw=0.6, zorder=4,
                    label=f"{c} touchdown (n = step #)")
         for i in td:
+            if len(step_no) > 30 and step_no.get(int(i), 0) % 5:
+                continue  # long runs: number every 5th step only
             ax.annotate(str(step_no[i]) if i > 0 else "0", (px[i], py[i]), xytext=(4, 4),
                         textcoords="offset points", fontsize=7, color=col)
         # planned landing target: the target the planner held just before each touchdown, faint & hollow
@@ -220,10 +228,11 @@ def fig_top_view(run: Run, out: str):
         ax.scatter([x], [y], marker="X", s=180, color="red", edgecolor="black", zorder=6, label=f"fall {run.fall_time:.2f} s")
     ax.scatter([run.col("com_x")[0]], [run.col("com_y")[0]], marker=">", s=80, color="black", zorder=5, label="start")
     ax.set_aspect("equal", adjustable="datalim")
+    ax.margins(0.04)
     ax.set_xlabel("x [m] (world)")
     ax.set_ylabel("y [m] (world)")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize=8, ncol=2)
+    fig.legend(loc="outside lower center", fontsize=8, ncol=5)
     ax.set_title(title_of(run, "Top view: CoM, DCM, footsteps"))
     save(fig, out)
 

@@ -96,27 +96,6 @@ impl PluginLoader {
         self.search_path.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
     }
 
-    /// The stage called `name`.
-    pub fn stage(&self, name: &str) -> Result<(&LoadedPlugin, StageEntry), PluginError> {
-        for p in &self.plugins {
-            if let Some(s) = p.manifest.stages.iter().find(|s| s.name == name) {
-                return Ok((p, *s));
-            }
-        }
-        let known: Vec<&str> = self.plugins.iter().flat_map(|p| p.manifest.stages.iter().map(|s| s.name)).collect();
-        Err(self.unknown("stage plug-in", name, known))
-    }
-
-    /// The task kind called `name`.
-    pub fn task(&self, name: &str) -> Result<(&LoadedPlugin, TaskEntry), PluginError> {
-        for p in &self.plugins {
-            if let Some(t) = p.manifest.tasks.iter().find(|t| t.name == name) {
-                return Ok((p, *t));
-            }
-        }
-        let known: Vec<&str> = self.plugins.iter().flat_map(|p| p.manifest.tasks.iter().map(|t| t.name)).collect();
-        Err(self.unknown("task kind", name, known))
-    }
 
     fn unknown(&self, kind: &'static str, name: &str, known: Vec<&str>) -> PluginError {
         let refused = if self.refused.is_empty() {
@@ -130,6 +109,59 @@ impl PluginLoader {
             known: if known.is_empty() { "none".into() } else { known.join(", ") },
             looked_in: format!("{}{refused}", self.looked_in()),
         }
+    }
+}
+
+impl PluginRegistry for PluginLoader {
+    fn stage(&self, name: &str) -> Result<StageEntry, PluginError> {
+        let found = self.plugins.iter().find_map(|p| p.manifest.stages.iter().find(|s| s.name == name));
+        found.copied().ok_or_else(|| {
+            let known = self.plugins.iter().flat_map(|p| p.manifest.stages.iter().map(|s| s.name)).collect();
+            self.unknown("stage plug-in", name, known)
+        })
+    }
+
+    fn task(&self, name: &str) -> Result<TaskEntry, PluginError> {
+        let found = self.plugins.iter().find_map(|p| p.manifest.tasks.iter().find(|t| t.name == name));
+        found.copied().ok_or_else(|| {
+            let known = self.plugins.iter().flat_map(|p| p.manifest.tasks.iter().map(|t| t.name)).collect();
+            self.unknown("task kind", name, known)
+        })
+    }
+}
+
+/// Where stages and task kinds come from: plug-in libraries found at run
+/// time ([`PluginLoader`]) or, for tests and static builds, plug-in crates
+/// linked into the binary ([`StaticRegistry`]).
+pub trait PluginRegistry {
+    fn stage(&self, name: &str) -> Result<StageEntry, PluginError>;
+    fn task(&self, name: &str) -> Result<TaskEntry, PluginError>;
+}
+
+/// Plug-ins linked statically (their crates as ordinary dependencies).
+#[derive(Default)]
+pub struct StaticRegistry {
+    pub stages: Vec<StageEntry>,
+    pub tasks: Vec<TaskEntry>,
+}
+
+impl PluginRegistry for StaticRegistry {
+    fn stage(&self, name: &str) -> Result<StageEntry, PluginError> {
+        self.stages.iter().find(|s| s.name == name).copied().ok_or_else(|| PluginError::Unknown {
+            kind: "stage plug-in",
+            name: name.into(),
+            known: self.stages.iter().map(|s| s.name).collect::<Vec<_>>().join(", "),
+            looked_in: "the statically linked plug-ins".into(),
+        })
+    }
+
+    fn task(&self, name: &str) -> Result<TaskEntry, PluginError> {
+        self.tasks.iter().find(|t| t.name == name).copied().ok_or_else(|| PluginError::Unknown {
+            kind: "task kind",
+            name: name.into(),
+            known: self.tasks.iter().map(|t| t.name).collect::<Vec<_>>().join(", "),
+            looked_in: "the statically linked plug-ins".into(),
+        })
     }
 }
 

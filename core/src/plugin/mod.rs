@@ -21,7 +21,7 @@ mod manifest;
 
 pub use abi::{ABI_VERSION, CompatRecord, FixedStr};
 pub use guard::{GuardedStage, GuardedTask, panic_message};
-pub use loader::{LoadedPlugin, PluginError, PluginLoader};
+pub use loader::{LoadedPlugin, PluginError, PluginLoader, PluginRegistry, StaticRegistry};
 pub use manifest::{PluginManifest, StageEntry, TaskEntry};
 
 /// Exports a plug-in's stages and task kinds:

@@ -5,7 +5,7 @@
 use super::{Controller, StageSlot, timing::LatencyHistogram};
 use crate::config::{ConfigError, LoadedConfig};
 use crate::control::Params;
-use crate::plugin::{GuardedStage, GuardedTask, PluginError, PluginLoader};
+use crate::plugin::{GuardedStage, GuardedTask, PluginError, PluginLoader, PluginRegistry};
 use crate::robot::{Robot, RobotError};
 use std::path::{Path, PathBuf};
 
@@ -37,6 +37,13 @@ pub fn robot_dir(config: &LoadedConfig) -> PathBuf {
 
 /// Loads the robot, finds the plug-ins and creates every stage and task.
 pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoader), BuildError> {
+    let loader = PluginLoader::discover(&loaded.config.plugins.paths);
+    let controller = build_controller_with(loaded, &loader)?;
+    Ok((controller, loader))
+}
+
+/// [`build_controller`] with stages and tasks from `registry`.
+pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistry) -> Result<Controller, BuildError> {
     let cfg = &loaded.config;
     let file = loaded.path.as_path();
     let text = loaded.text.as_str();
@@ -48,7 +55,6 @@ pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoad
         RobotError::NotFound(_) => BuildError::Config(err("robot", format!("unknown robot '{}': no robots/{0}/robot.toml", cfg.robot))),
         other => BuildError::Robot(other),
     })?;
-    let loader = PluginLoader::discover(&cfg.plugins.paths);
     let plugin_err = |error| BuildError::Plugin { path: file.to_path_buf(), error };
     if cfg.stages.is_empty() {
         return Err(err("stages", "a controller needs at least one stage".into()).into());
@@ -60,7 +66,7 @@ pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoad
         let stage = spanned.get_ref();
         let key = format!("stages[{i}]");
         let here = |k: &str, msg: String| ConfigError::at_key(file, format!("{key}.{k}"), msg).located_in(text, span.clone());
-        let (_, entry) = loader.stage(&stage.plugin).map_err(|e| match e {
+        let entry = registry.stage(&stage.plugin).map_err(|e| match e {
             PluginError::Unknown { .. } => BuildError::Config(here("plugin", e.to_string())),
             other => plugin_err(other),
         })?;
@@ -78,7 +84,7 @@ pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoad
             let kind = task.get("kind").and_then(|k| k.as_str()).ok_or_else(|| {
                 ConfigError::at_key(file, format!("{task_key}.kind"), "every task needs `kind = \"<task plug-in>\"`").located_in(text, span.clone())
             })?;
-            let (_, task_entry) = loader.task(kind).map_err(|e| match e {
+            let task_entry = registry.task(kind).map_err(|e| match e {
                 PluginError::Unknown { .. } => BuildError::Config(ConfigError::at_key(file, format!("{task_key}.kind"), e.to_string()).located_in(text, span.clone())),
                 other => plugin_err(other),
             })?;
@@ -101,7 +107,7 @@ pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoad
             timing: LatencyHistogram::new(),
         });
     }
-    Ok((Controller::new(robot, slots, cfg.rate_hz), loader))
+    Ok(Controller::new(robot, slots, cfg.rate_hz))
 }
 
 /// Calls a plug-in factory behind the panic boundary.

@@ -11,7 +11,7 @@ mod scenario;
 pub mod telemetry;
 pub mod timing;
 
-pub use build::{BuildError, build_controller, robot_dir};
+pub use build::{BuildError, build_controller, build_controller_with, robot_dir};
 pub use scenario::Scenario;
 
 use crate::control::{ControlFrame, OperatorCommand, RobotDynamics, Stage, StageKind, TickContext};
