@@ -67,6 +67,7 @@ pub fn run(opts: RunOptions) -> Result<(), Failure> {
     let summary = summarize(&loaded, &controller, &stats, &extra);
     std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary).expect("json"))
         .map_err(|e| Failure::Failed(format!("cannot write summary.json: {e}")))?;
+    write_report(&loaded, &dir, opts.quiet);
     if !opts.quiet {
         eprintln!("run folder: {}", dir.display());
     }
@@ -77,6 +78,20 @@ pub fn run(opts: RunOptions) -> Result<(), Failure> {
             let why = controller.faults.iter().map(|f| format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message)).collect::<Vec<_>>().join("; ");
             Err(Failure::Failed(format!("run failed, safe mode: {why}; run folder {}", dir.display())))
         }
+    }
+}
+
+/// The plots of the run folder (`report/`), by `tools/report.py`; a missing
+/// Python or plotting library only costs the plots, never the run's data.
+fn write_report(loaded: &LoadedConfig, dir: &Path, quiet: bool) {
+    let script = ["tools/report.py", concat!(env!("CARGO_MANIFEST_DIR"), "/tools/report.py")].into_iter().map(PathBuf::from).find(|p| p.is_file());
+    let Some(script) = script else { return };
+    let python = crate::run::bridge::python(&loaded.config);
+    match std::process::Command::new(&python).arg(&script).arg(dir).stdout(std::process::Stdio::null()).status() {
+        Ok(s) if s.success() => {}
+        Ok(s) if !quiet => eprintln!("warning: the report script failed ({s}); the run's data is complete"),
+        Err(e) if !quiet => eprintln!("warning: cannot run {} for the report: {e}", python.display()),
+        _ => {}
     }
 }
 

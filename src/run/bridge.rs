@@ -22,7 +22,7 @@ fn bridge_package_dir() -> PathBuf {
 }
 
 /// The interpreter: the config's, else the repo's `.venv`, else `python3`.
-fn python(cfg: &RunConfig) -> PathBuf {
+pub fn python(cfg: &RunConfig) -> PathBuf {
     if let Some(p) = &cfg.bridge.python {
         return p.clone();
     }
