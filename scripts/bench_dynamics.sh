@@ -18,9 +18,9 @@ batches="${BATCHES:-2000}"
 robots=(point_foot wheel_legged_humanoid)
 mkdir -p "$out/raw"
 
-if [ ! -x "$out/pinocchio_bench" ] || [ bench/pinocchio/bench.cpp -nt "$out/pinocchio_bench" ] || [ bench/pinocchio/build.sh -nt "$out/pinocchio_bench" ]; then
+if [ ! -x "$out/pinocchio_bench" ] || [ core/benches/pinocchio/bench.cpp -nt "$out/pinocchio_bench" ] || [ core/benches/pinocchio/build.sh -nt "$out/pinocchio_bench" ]; then
   echo "building pinocchio bench (about 2 minutes)..." >&2
-  bench/pinocchio/build.sh "$out/pinocchio_bench" >/dev/null
+  core/benches/pinocchio/build.sh "$out/pinocchio_bench" >/dev/null
 fi
 echo "building stride bench (release)..." >&2
 cargo build --quiet --release -p stride-core --example bench_dynamics

@@ -1,5 +1,5 @@
 //! stride's side of `scripts/bench_dynamics.sh`: median time per call of each
-//! dynamics algorithm, as JSON, timed exactly like `bench/pinocchio/bench.cpp`
+//! dynamics algorithm, as JSON, timed exactly like `core/benches/pinocchio/bench.cpp`
 //! (batches of calls long enough to dwarf the clock's cost; median over the
 //! batches).
 //!

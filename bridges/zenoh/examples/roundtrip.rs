@@ -4,7 +4,7 @@
 //! and encode.
 //!
 //! ```sh
-//! cargo run -p stride-core --example transport_roundtrip -- [--n 3000] [--robot DIR] [--python .venv/bin/python] [--control-dt 0.001]
+//! cargo run --release -p stride-zenoh --example roundtrip -- [--n 3000] [--robot DIR] [--python .venv/bin/python] [--control-dt 0.001]
 //! ```
 
 use std::path::PathBuf;

@@ -1,7 +1,7 @@
 //! The benchmark cases shared by `benches/dynamics.rs` (criterion) and
 //! `examples/bench_dynamics.rs` (side-by-side table with pinocchio): one
 //! robot at a fixed random state, and one closure-free function per
-//! algorithm, named as in `bench/pinocchio/bench.cpp`.
+//! algorithm, named as in `core/benches/pinocchio/bench.cpp`.
 
 #![allow(dead_code)]
 
@@ -83,7 +83,7 @@ impl Bench {
         &self.model.frames[self.contact_frame].name
     }
 
-    /// The state in a plain text form for `bench/pinocchio/bench`: stride's
+    /// The state in a plain text form for `core/benches/pinocchio/bench`: stride's
     /// `q` (one angle per continuous joint), `v`, `a`, `q1`, one per line.
     pub fn state_text(&self) -> String {
         let line = |x: &DVector<f64>| x.iter().map(|v| format!("{v:.17e}")).collect::<Vec<_>>().join(" ");

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Builds bench/pinocchio/bench against the libpinocchio of the `pin` wheel in
+# Builds core/benches/pinocchio/bench against the libpinocchio of the `pin` wheel in
 # the repo venv (.venv/bin/pip install -r tools/requirements.txt).
 # No -march=native: Eigen's alignment must match the library's.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-root="$(cd "$here/../.." && pwd)"
+root="$(cd "$here/../../.." && pwd)"
 py="${PYTHON:-$root/.venv/bin/python}"
 prefix="${CMEEL_PREFIX:-$("$py" -c 'import sysconfig, os; print(os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix"))')}"
 [ -d "$prefix/include/pinocchio" ] || { echo "pinocchio headers not found under $prefix: install tools/requirements.txt into .venv" >&2; exit 1; }
