@@ -1,14 +1,12 @@
 #!/usr/bin/env bash
-# The main job, from a fresh clone: installs what it needs, builds stride in
-# release, and runs what stride can run end to end today: each robot's
-# summary and its dynamics at the standing posture, checked against
-# pinocchio.
+# The main job, from a fresh clone: installs what it needs, builds stride and
+# its plug-ins in release, and runs the seed scenario (point-foot biped in
+# MuJoCo: stand → step in place → walk at 1.0 m/s, 20 s), writing the run
+# folder runs/<timestamp>-point_foot_walk/ with summary.json, the telemetry
+# log and the report plots. Exit status: 0 success, 1 the run failed (fall,
+# fault: the summary says why), 2 bad input.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-python.sh
-cargo build --release --locked
-for robot in robots/point_foot robots/wheel_legged_humanoid; do
-    target/release/stride robot inspect "$robot"
-done
-.venv/bin/python -m pytest -q tests/oracles
-cargo test --release --locked -p stride-core --test pinocchio_oracle
+cargo build --release --locked --workspace
+exec target/release/stride run configs/point_foot_walk.toml "$@"
