@@ -84,11 +84,42 @@ enum Command {
         #[arg(long = "for", default_value_t = 1.0)]
         hold: f64,
     },
+    /// Benchmarks that need the whole system.
+    #[command(subcommand)]
+    Bench(BenchCommand),
     /// List the plug-ins found (config dirs, STRIDE_PLUGIN_PATH, the stride binary's directory).
     Plugins {
         /// Extra directories to search first.
         #[arg(long = "path")]
         paths: Vec<std::path::PathBuf>,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Largest recovered push impulse, sagittal and lateral, at several gait phases, timing adaptation on and off.
+    Push {
+        config: std::path::PathBuf,
+        #[arg(long, default_value = "bench-out/push")]
+        out: std::path::PathBuf,
+        /// First push time [s] (walking must be steady by then).
+        #[arg(long, default_value_t = 4.0)]
+        at: f64,
+        /// Phase offsets added to --at [s], comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "0.0,0.09,0.18")]
+        offsets: Vec<f64>,
+        /// Push duration [s].
+        #[arg(long, default_value_t = 0.1)]
+        push_duration: f64,
+        /// Largest force tried [N].
+        #[arg(long, default_value_t = 600.0)]
+        max_force: f64,
+        /// Bisection steps.
+        #[arg(long, default_value_t = 5)]
+        iterations: usize,
+        /// Seconds the robot must stay up after the push.
+        #[arg(long, default_value_t = 3.0)]
+        settle: f64,
     },
 }
 
@@ -107,6 +138,9 @@ fn main() -> ExitCode {
         Command::Robot(cmd) => commands::robot::run(cmd),
         Command::Check { configs, overrides } => commands::check::run(&configs, &overrides),
         Command::Plugins { paths } => commands::plugins::run(&paths),
+        Command::Bench(BenchCommand::Push { config, out, at, offsets, push_duration, max_force, iterations, settle }) => {
+            commands::bench::push(commands::bench::PushBenchOptions { config, out, at_s: at, offsets, duration_s: push_duration, max_force, iterations, settle_s: settle })
+        }
         Command::Monitor { robot, connect, key_prefix, once, window, timeout } => commands::monitor::monitor(commands::monitor::MonitorOptions {
             robot,
             connect,

@@ -1,5 +1,6 @@
 //! One module per `stride` subcommand.
 
+pub mod bench;
 pub mod check;
 pub mod monitor;
 pub mod plugins;

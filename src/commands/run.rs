@@ -86,7 +86,7 @@ pub fn run(opts: RunOptions) -> Result<(), Failure> {
 fn write_report(loaded: &LoadedConfig, dir: &Path, quiet: bool) {
     let script = ["tools/report.py", concat!(env!("CARGO_MANIFEST_DIR"), "/tools/report.py")].into_iter().map(PathBuf::from).find(|p| p.is_file());
     let Some(script) = script else { return };
-    let python = crate::run::bridge::python(&loaded.config);
+    let python = crate::run::bridge::python(loaded.config.bridge.python.as_deref());
     match std::process::Command::new(&python).arg(&script).arg(dir).stdout(std::process::Stdio::null()).status() {
         Ok(s) if s.success() => {}
         Ok(s) if !quiet => eprintln!("warning: the report script failed ({s}); the run's data is complete"),

@@ -21,10 +21,10 @@ fn bridge_package_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("bridges/mujoco")
 }
 
-/// The interpreter: the config's, else the repo's `.venv`, else `python3`.
-pub fn python(cfg: &RunConfig) -> PathBuf {
-    if let Some(p) = &cfg.bridge.python {
-        return p.clone();
+/// The interpreter: the configured one, else the repo's `.venv`, else `python3`.
+pub fn python(configured: Option<&Path>) -> PathBuf {
+    if let Some(p) = configured {
+        return p.to_path_buf();
     }
     for root in [Path::new("."), Path::new(env!("CARGO_MANIFEST_DIR"))] {
         let venv = root.join(".venv/bin/python");
@@ -52,7 +52,7 @@ impl BridgeProcess {
                 serde_json::json!({ "at_s": p.at_s, "force_n": p.force_n, "duration_s": p.duration_s, "body": body })
             })
             .collect();
-        let mut cmd = Command::new(python(cfg));
+        let mut cmd = Command::new(python(cfg.bridge.python.as_deref()));
         cmd.arg("-m")
             .arg("stride_mujoco")
             .arg("--robot")

@@ -1,0 +1,121 @@
+//! `stride bench push CONFIG`: the largest push the walking controller
+//! recovers from, with step-timing adaptation on and off, sagittal and
+//! lateral, at several phases of the gait. Each trial is a real `stride run`
+//! (bridge and controller as separate processes, lockstep); the impulse is
+//! found by bisection on the force of a push of fixed duration.
+
+use crate::Failure;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use stride_core::config::load_run_config;
+
+pub struct PushBenchOptions {
+    pub config: PathBuf,
+    pub out: PathBuf,
+    /// When the pushes start [s] (walking must be steady by then).
+    pub at_s: f64,
+    /// Phases: offsets added to `at_s` [s] (spread over a step).
+    pub offsets: Vec<f64>,
+    pub duration_s: f64,
+    /// Largest force tried [N] and bisection steps.
+    pub max_force: f64,
+    pub iterations: usize,
+    /// How long after the push the robot must stay up [s].
+    pub settle_s: f64,
+}
+
+#[derive(Serialize)]
+struct Row {
+    direction: &'static str,
+    adapt_timing: bool,
+    push_at_s: f64,
+    /// Largest recovered impulse [N·s] (a lower bound when `at_limit`).
+    max_impulse_ns: f64,
+    at_limit: bool,
+    trials: usize,
+}
+
+/// Index of the planner stage in the config (for `--set stages[i].params.adapt_timing`).
+fn planner_index(config: &Path) -> Result<usize, Failure> {
+    let loaded = load_run_config(config, &[]).map_err(|e| Failure::BadInput(e.to_string()))?;
+    loaded
+        .config
+        .stages
+        .iter()
+        .position(|s| s.get_ref().stage == stride_core::control::StageKind::Planner)
+        .ok_or_else(|| Failure::BadInput(format!("{}: no planner stage to switch adapt_timing on", config.display())))
+}
+
+/// One trial: did the robot walk on without falling?
+fn recovers(o: &PushBenchOptions, planner: usize, adapt: bool, force: [f64; 3], at: f64, dir: &Path) -> Result<bool, Failure> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| Failure::Failed(e.to_string()))?.local_addr().map_err(|e| Failure::Failed(e.to_string()))?.port();
+    let push = format!("scenario.push=[{{ at_s = {at}, force_n = [{}, {}, {}], duration_s = {} }}]", force[0], force[1], force[2], o.duration_s);
+    let status = Command::new(std::env::current_exe().map_err(|e| Failure::Failed(e.to_string()))?)
+        .args(["run", "--quiet", "--out"])
+        .arg(dir)
+        .arg(&o.config)
+        .args(["--duration", &format!("{}", at + o.duration_s + o.settle_s)])
+        .args(["--set", &push])
+        .args(["--set", &format!("stages[{planner}].params.adapt_timing={adapt}")])
+        .args(["--set", &format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"), "--set", &format!("bridge.id=\"push-bench-{port}\"")])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .map_err(|e| Failure::Failed(format!("cannot start a trial: {e}")))?;
+    match status.code() {
+        Some(0) => Ok(true),
+        Some(1) => Ok(false),
+        _ => Err(Failure::BadInput(format!("a trial was refused (bad config?): see {}", dir.display()))),
+    }
+}
+
+pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
+    let planner = planner_index(&o.config)?;
+    std::fs::create_dir_all(&o.out).map_err(|e| Failure::Failed(e.to_string()))?;
+    let mut rows = Vec::new();
+    let mut trial = 0;
+    for (direction, unit) in [("sagittal", [1.0, 0.0, 0.0]), ("lateral", [0.0, 1.0, 0.0])] {
+        for &offset in &o.offsets {
+            for adapt in [true, false] {
+                let at = o.at_s + offset;
+                let (mut lo, mut hi) = (0.0, o.max_force);
+                let mut trials = 0;
+                let mut run = |f: f64, trial: &mut usize| {
+                    *trial += 1;
+                    trials += 1;
+                    let dir = o.out.join(format!("trial-{trial:03}"));
+                    let ok = recovers(&o, planner, adapt, unit.map(|u| u * f), at, &dir);
+                    let _ = std::fs::remove_dir_all(&dir);
+                    ok
+                };
+                let at_limit = run(hi, &mut trial)?;
+                if at_limit {
+                    lo = hi;
+                } else {
+                    for _ in 0..o.iterations {
+                        let mid = 0.5 * (lo + hi);
+                        if run(mid, &mut trial)? { lo = mid } else { hi = mid }
+                    }
+                }
+                let row = Row { direction, adapt_timing: adapt, push_at_s: at, max_impulse_ns: lo * o.duration_s, at_limit, trials };
+                eprintln!("{direction:>8} at {at:.2} s, adapt_timing {adapt:>5}: {:.1} N·s{}", row.max_impulse_ns, if at_limit { " (limit)" } else { "" });
+                rows.push(row);
+            }
+        }
+    }
+    let mut table = String::from("| direction | push at [s] | adapt_timing | max recovered impulse [N·s] | trials |\n|---|---|---|---|---|\n");
+    for r in &rows {
+        table += &format!("| {} | {:.2} | {} | {:.1}{} | {} |\n", r.direction, r.push_at_s, r.adapt_timing, r.max_impulse_ns, if r.at_limit { "+" } else { "" }, r.trials);
+    }
+    for direction in ["sagittal", "lateral"] {
+        let worst = |adapt: bool| rows.iter().filter(|r| r.direction == direction && r.adapt_timing == adapt).map(|r| r.max_impulse_ns).fold(f64::INFINITY, f64::min);
+        let (on, off) = (worst(true), worst(false));
+        table += &format!("\n{direction}: worst case over phases {on:.1} N·s with timing adaptation, {off:.1} N·s without (ratio {:.2})\n", on / off.max(1e-9));
+    }
+    std::fs::write(o.out.join("push_sweep.md"), &table).map_err(|e| Failure::Failed(e.to_string()))?;
+    std::fs::write(o.out.join("push_sweep.json"), serde_json::to_string_pretty(&rows).expect("json")).map_err(|e| Failure::Failed(e.to_string()))?;
+    println!("{table}");
+    let _ = Command::new(crate::run::bridge::python(None)).arg("tools/push_plot.py").arg(o.out.join("push_sweep.json")).status();
+    Ok(())
+}

@@ -1,0 +1,39 @@
+"""Plot of `stride bench push`: the largest recovered impulse per direction
+and gait phase, with and without step-timing adaptation.
+
+    .venv/bin/python tools/push_plot.py bench-out/push/push_sweep.json
+"""
+import json
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def main(path):
+    rows = json.load(open(path))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, direction in zip(axes, ("sagittal", "lateral")):
+        sel = [r for r in rows if r["direction"] == direction]
+        phases = sorted({r["push_at_s"] for r in sel})
+        for k, adapt in enumerate((True, False)):
+            vals = [next((r["max_impulse_ns"] for r in sel if r["push_at_s"] == p and r["adapt_timing"] == adapt), 0) for p in phases]
+            xs = [i + (k - 0.5) * 0.38 for i in range(len(phases))]
+            ax.bar(xs, vals, width=0.36, label="timing adaptation " + ("on" if adapt else "off"))
+        ax.set_xticks(range(len(phases)), [f"t = {p:.2f} s" for p in phases])
+        ax.set_title(f"{direction} push")
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("largest recovered impulse [N·s]")
+    axes[0].legend()
+    fig.suptitle("Push recovery while walking")
+    fig.tight_layout()
+    out = os.path.join(os.path.dirname(path), "push_sweep.png")
+    fig.savefig(out, dpi=110)
+    print(out)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
