@@ -70,6 +70,7 @@ enum Command {
         timeout: f64,
     },
     /// Send a velocity command [vx, vy, yaw_rate] to a running controller.
+    #[command(allow_negative_numbers = true)]
     CmdVel {
         vx: f64,
         vy: f64,
