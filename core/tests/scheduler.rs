@@ -1,0 +1,120 @@
+//! The scheduler's contract, in process: stages run in order at their own
+//! rates, a panicking plug-in is caught at the boundary and puts the
+//! controller in safe mode with the plug-in named, and a non-finite command
+//! never leaves the controller.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use stride_core::control::{ControlFrame, OperatorCommand, Stage, StageError, StageKind, TickContext};
+use stride_core::plugin::GuardedStage;
+use stride_core::robot::Robot;
+use stride_core::scheduler::timing::LatencyHistogram;
+use stride_core::scheduler::{Controller, StageSlot};
+use stride_core::wire::{CommandMode, State};
+
+/// Counts its ticks; panics at `panic_at`; writes `torque` to every joint.
+struct Probe {
+    ticks: Arc<AtomicU64>,
+    panic_at: Option<u64>,
+    torque: f64,
+}
+
+impl Stage for Probe {
+    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+        self.ticks.fetch_add(1, Ordering::Relaxed);
+        if self.panic_at == Some(ctx.tick) {
+            panic!("probe exploded at tick {}", ctx.tick);
+        }
+        frame.command.tau_ff.iter_mut().for_each(|t| *t = self.torque);
+        Ok(())
+    }
+}
+
+fn robot() -> Robot {
+    Robot::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/point_foot")).unwrap()
+}
+
+fn slot(name: &str, divider: u64, probe: Probe) -> StageSlot {
+    StageSlot {
+        name: name.into(),
+        plugin: name.into(),
+        kind: StageKind::JointController,
+        divider,
+        stage: GuardedStage::new(name, Box::new(probe)),
+        timing: LatencyHistogram::new(),
+    }
+}
+
+fn standing_state(robot: &Robot) -> State {
+    let mut s = State::with_dims(robot.model.nq, robot.model.nv, robot.joints.len(), 0);
+    s.q.copy_from_slice(robot.standing_q.as_slice());
+    s
+}
+
+#[test]
+fn stages_run_at_their_rates_and_torques_are_clamped() {
+    let robot = robot();
+    let (fast, slow) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
+    let stages = vec![
+        slot("slow", 4, Probe { ticks: slow.clone(), panic_at: None, torque: 0.0 }),
+        slot("fast", 1, Probe { ticks: fast.clone(), panic_at: None, torque: 1e6 }),
+    ];
+    let mut c = Controller::new(robot.clone(), stages, 1000.0);
+    c.start().unwrap();
+    let mut state = standing_state(&robot);
+    for k in 0..100 {
+        state.tick = k;
+        state.stamp = k as f64 * 1e-3;
+        let cmd = c.update(&state, OperatorCommand::default());
+        assert_eq!(cmd.mode, CommandMode::Torque);
+        for (j, t) in cmd.tau_ff.iter().enumerate() {
+            assert_eq!(*t, robot.joints[j].torque_limit, "torque not clamped to the limit");
+        }
+    }
+    assert_eq!(fast.load(Ordering::Relaxed), 100);
+    assert_eq!(slow.load(Ordering::Relaxed), 25);
+    assert_eq!(c.clamped_torques, 100 * robot.joints.len() as u64);
+    assert!(!c.safe_mode);
+    assert_eq!(c.stages[1].timing.summary().count, 100);
+}
+
+#[test]
+fn a_panicking_plugin_means_safe_mode_with_its_name_recorded() {
+    let robot = robot();
+    let ticks = Arc::new(AtomicU64::new(0));
+    let mut c = Controller::new(robot.clone(), vec![slot("exploder", 1, Probe { ticks: ticks.clone(), panic_at: Some(10), torque: 5.0 })], 1000.0);
+    let mut state = standing_state(&robot);
+    for k in 0..20 {
+        state.tick = k;
+        state.stamp = k as f64 * 1e-3;
+        c.update(&state, OperatorCommand::default());
+    }
+    assert!(c.safe_mode);
+    assert_eq!(c.safe_mode_entries, 1);
+    assert_eq!(c.faults.len(), 1);
+    let f = &c.faults[0];
+    assert_eq!((f.source.as_str(), f.tick), ("exploder", 10));
+    assert!(f.message.contains("panicked") && f.message.contains("probe exploded at tick 10"), "{}", f.message);
+    // Safe mode: joint damping, no torque, and the stage is not called again.
+    assert_eq!(ticks.load(Ordering::Relaxed), 11);
+    let cmd = &c.frame.command;
+    assert_eq!(cmd.mode, CommandMode::Damping);
+    assert!(cmd.tau_ff.iter().all(|t| *t == 0.0) && cmd.kd.iter().all(|k| *k > 0.0));
+}
+
+#[test]
+fn non_finite_commands_and_states_never_reach_a_motor() {
+    let robot = robot();
+    let mut c = Controller::new(robot.clone(), vec![slot("nan", 1, Probe { ticks: Arc::new(AtomicU64::new(0)), panic_at: None, torque: f64::NAN })], 1000.0);
+    let state = standing_state(&robot);
+    let cmd = c.update(&state, OperatorCommand::default());
+    assert_eq!(cmd.mode, CommandMode::Damping);
+    assert!(cmd.tau_ff.iter().all(|t| t.is_finite()));
+    assert_eq!(c.faults[0].source, "command");
+
+    let mut c = Controller::new(robot.clone(), vec![slot("ok", 1, Probe { ticks: Arc::new(AtomicU64::new(0)), panic_at: None, torque: 1.0 })], 1000.0);
+    let mut bad = standing_state(&robot);
+    bad.v[3] = f64::INFINITY;
+    assert_eq!(c.update(&bad, OperatorCommand::default()).mode, CommandMode::Damping);
+    assert_eq!(c.faults[0].source, "state");
+}
