@@ -67,6 +67,35 @@ struct WbicParams {
     joint_kd: f64,
     #[serde(default = "d_backend")]
     backend: QpBackend,
+    /// `floating_base` (seed: δ on the 6 base accelerations) or `full` (δ on all nv, plus a
+    /// soft contact-acceleration constraint `J_c q̈ + J̇_c v = −k_c J_c v`).
+    #[serde(default)]
+    relax: Relax,
+    #[serde(default = "d_wj")]
+    joint_accel_weight: f64,
+    #[serde(default = "d_wc")]
+    contact_weight: f64,
+    #[serde(default = "d_kc")]
+    contact_kd: f64,
+}
+
+/// Which accelerations the QP may relax.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Relax {
+    #[default]
+    FloatingBase,
+    Full,
+}
+
+fn d_wj() -> f64 {
+    1.0
+}
+fn d_wc() -> f64 {
+    1.0e4
+}
+fn d_kc() -> f64 {
+    0.0
 }
 
 fn d_kp() -> f64 {
@@ -115,6 +144,13 @@ pub struct Wbic {
     f_qp: Vec<Vector3<f64>>,
     f: Vec<Vector3<f64>>,
     stance: Vec<bool>,
+    relax: Relax,
+    nrel: usize,
+    w_diag: DVector<f64>,
+    w_contact: f64,
+    contact_kd: f64,
+    /// Per contact: r_c = J_c q̈_cmd + J̇_c v + k_c J_c v (3).
+    rc: Vec<Vector3<f64>>,
     qp_failures: u64,
     torque_clamps: u64,
     fallbacks: u64,
@@ -155,14 +191,34 @@ impl StagePlugin for Wbic {
         if act.len() != model.n_actuated() || model.joints.get(1).is_none_or(|j| j.kind != JointKind::FreeFlyer) {
             return Err(params.error(params.key, "wbic needs a free-flyer base and 1-DoF actuated joints"));
         }
+        for (name, v) in [("joint_accel_weight", p.joint_accel_weight), ("contact_weight", p.contact_weight)] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(params.error(&key(name), "must be finite and > 0"));
+            }
+        }
+        if !(p.contact_kd >= 0.0 && p.contact_kd.is_finite()) {
+            return Err(params.error(&key("contact_kd"), "must be finite and ≥ 0"));
+        }
         let nc = robot.contacts.len();
-        let n = 6 + 3 * nc;
+        let nv = model.nv;
+        let nrel = match p.relax {
+            Relax::FloatingBase => 6,
+            Relax::Full => nv,
+        };
+        let n = nrel + 3 * nc;
         let n_ineq = nc * (p.edges + 1);
         let mut qp = QpProblem::new(n, 6, n_ineq);
+        let mut w_diag = DVector::zeros(n);
         for i in 0..n {
-            qp.p[(i, i)] = if i < 6 { p.accel_weight } else { p.force_weight };
+            w_diag[i] = if i < 6 {
+                p.accel_weight
+            } else if i < nrel {
+                p.joint_accel_weight
+            } else {
+                p.force_weight
+            };
+            qp.p[(i, i)] = w_diag[i];
         }
-        let nv = model.nv;
         Ok(Wbic {
             kp: p.accel_kp,
             kd: p.accel_kd,
@@ -185,6 +241,12 @@ impl StagePlugin for Wbic {
             f_qp: vec![Vector3::zeros(); nc],
             f: vec![Vector3::zeros(); nc],
             stance: vec![false; nc],
+            relax: p.relax,
+            nrel,
+            w_diag,
+            w_contact: p.contact_weight,
+            contact_kd: p.contact_kd,
+            rc: vec![Vector3::zeros(); nc],
             qp_failures: 0,
             torque_clamps: 0,
             fallbacks: 0,
@@ -232,10 +294,49 @@ impl Wbic {
                 }
             }
         }
+        let nrel = self.nrel;
         for r in 0..6 {
             self.qp.b_eq[r] = -self.rhs[r];
-            for c in 0..6 {
+            for c in 0..nrel {
                 self.qp.a_eq[(r, c)] = m[(r, c)];
+            }
+        }
+        if self.relax == Relax::Full {
+            // Soft contact acceleration: w_c ‖J_c δ + r_c‖², r_c = J_c q̈_cmd + J̇_c v + k_c J_c v.
+            let n = self.qp.p.nrows();
+            for i in 0..n {
+                for j in 0..n {
+                    self.qp.p[(i, j)] = if i == j { self.w_diag[i] } else { 0.0 };
+                }
+                self.qp.q[i] = 0.0;
+            }
+            for (k, jac) in dy.contact_jacobians.iter().enumerate() {
+                if !self.stance[k] {
+                    continue;
+                }
+                let mut r = Vector3::zeros();
+                for a in 0..3 {
+                    let mut s = dy.contact_drifts[k].linear[a];
+                    for c in 0..nrel {
+                        s += jac[(a, c)] * (self.qdd_cmd[c] + self.contact_kd * ctx.v[c]);
+                    }
+                    r[a] = s;
+                }
+                self.rc[k] = r;
+                for i in 0..nrel {
+                    let mut qi = 0.0;
+                    for a in 0..3 {
+                        qi += jac[(a, i)] * r[a];
+                    }
+                    self.qp.q[i] += self.w_contact * qi;
+                    for j in 0..nrel {
+                        let mut s = 0.0;
+                        for a in 0..3 {
+                            s += jac[(a, i)] * jac[(a, j)];
+                        }
+                        self.qp.p[(i, j)] += self.w_contact * s;
+                    }
+                }
             }
         }
         let rows = self.edges + 1;
@@ -243,7 +344,7 @@ impl Wbic {
             let on = self.stance[k];
             for a in 0..3 {
                 for r in 0..6 {
-                    self.qp.a_eq[(r, 6 + 3 * k + a)] = if on { -jac[(a, r)] } else { 0.0 };
+                    self.qp.a_eq[(r, nrel + 3 * k + a)] = if on { -jac[(a, r)] } else { 0.0 };
                 }
             }
             let rc = self.cone_frame.rotation(&dy.contact_points[k].rotation);
@@ -253,7 +354,7 @@ impl Wbic {
                 let nrm = if i < self.edges { face_normal(self.mu, self.edges, i) } else { Vector3::z() };
                 let w = rc * nrm;
                 for a in 0..3 {
-                    self.qp.c[(row, 6 + 3 * k + a)] = if on { w[a] } else { 0.0 };
+                    self.qp.c[(row, nrel + 3 * k + a)] = if on { w[a] } else { 0.0 };
                 }
                 let base = w.dot(&self.f_qp[k]);
                 if on {
@@ -324,11 +425,11 @@ impl Stage for Wbic {
             self.x.fill(0.0);
         }
         self.qdd.copy_from(&self.qdd_cmd);
-        for i in 0..6 {
+        for i in 0..self.nrel {
             self.qdd[i] += self.x[i];
         }
         for k in 0..nc {
-            self.f[k] = if self.stance[k] { self.f_qp[k] + self.x.fixed_rows::<3>(6 + 3 * k) } else { Vector3::zeros() };
+            self.f[k] = if self.stance[k] { self.f_qp[k] + self.x.fixed_rows::<3>(self.nrel + 3 * k) } else { Vector3::zeros() };
         }
         self.inverse_dynamics(ctx);
         if !all_finite(self.tau_full.as_slice()) {

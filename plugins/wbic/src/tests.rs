@@ -199,3 +199,44 @@ fn timing_point_foot() {
         }
     }
 }
+
+/// `relax = "full"`: the torques reproduce q̈ and f in the full dynamics, and the
+/// stance contacts' accelerations are (softly) zero, `J_c q̈ + J̇_c v ≈ 0`, which the
+/// floating-base relaxation alone cannot guarantee in single stance.
+#[test]
+fn full_relaxation_keeps_contacts_consistent() {
+    let mut fx = Fixture::point_foot();
+    let mut rng = SplitMix64::new(9);
+    let mut w = make("relax = 'full'\ncontact_weight = 1.0e6", &fx);
+    let mut wb = make("", &fx);
+    let (mut worst, mut worst_fb, mut checked) = (0.0f64, 0.0f64, 0);
+    for trial in 0..60 {
+        fx.randomize(trial, 0.1, 0.3);
+        let mut frame = random_frame(&fx, &mut rng, trial % 2 == 0, 0.3);
+        let mut frame_b = frame.clone();
+        w.process(&fx.ctx(), &mut frame).unwrap();
+        wb.process(&fx.ctx(), &mut frame_b).unwrap();
+        if w.generalized_torque().rows(6, 6).iter().zip(&fx.robot.joints).any(|(t, j)| t.abs() > j.torque_limit) {
+            continue;
+        }
+        let d = &fx.dynamics.data;
+        let mut r = &d.mass_matrix * w.qdd() + &d.nle;
+        for k in 0..2 {
+            if w.stance()[k] {
+                r -= fx.dynamics.contact_jacobians[k].fixed_rows::<3>(0).transpose() * w.forces()[k];
+                let acc = |q: &DVector<f64>| fx.dynamics.contact_jacobians[k].fixed_rows::<3>(0) * q + fx.dynamics.contact_drifts[k].linear;
+                worst = worst.max(acc(w.qdd()).norm());
+                worst_fb = worst_fb.max(acc(wb.qdd()).norm());
+                assert!(in_pyramid(0.6, 6, &w.forces()[k], 1e-6), "force {} outside the cone", w.forces()[k]);
+            }
+        }
+        for i in 0..6 {
+            r[6 + i] -= frame.command.tau_ff[i];
+        }
+        assert!(r.norm() < 1e-6, "dynamics residual {r}");
+        checked += 1;
+    }
+    assert!(checked > 20);
+    assert!(worst < 0.05, "contact acceleration {worst} m/s² (floating-base relaxation: {worst_fb})");
+    assert!(worst_fb > 10.0 * worst, "floating base {worst_fb} vs full {worst}");
+}
