@@ -1,0 +1,76 @@
+//! Helpers shared by the integration tests that build crates outside the
+//! workspace (the example third-party plug-in, the mismatched plug-in).
+
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The `stride` binary under test.
+pub fn stride() -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_stride"));
+    cmd.current_dir(root()).env_remove("STRIDE_PLUGIN_PATH");
+    cmd
+}
+
+/// The directory of the `stride` binary (`<target>/release` or `<target>/debug`).
+pub fn profile_dir() -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_stride")).parent().unwrap().to_path_buf()
+}
+
+/// The workspace's target directory.
+pub fn target_dir() -> PathBuf {
+    profile_dir().parent().unwrap().to_path_buf()
+}
+
+/// Whether the binary under test was built with the release profile (a
+/// plug-in must be built with the same one: its record says so).
+pub fn release() -> bool {
+    profile_dir().file_name().is_some_and(|n| n != "debug")
+}
+
+/// `cargo build` of the crate at `manifest_dir` into `target_dir`, in the
+/// profile of the binary under test; returns the output and the build time.
+pub fn cargo_build(manifest_dir: &Path, target_dir: &Path) -> (Output, Duration) {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.arg("build").arg("--manifest-path").arg(manifest_dir.join("Cargo.toml")).env("CARGO_TARGET_DIR", target_dir);
+    if release() {
+        cmd.arg("--release");
+    }
+    // Nothing of the outer cargo's per-package environment should leak in.
+    for (k, _) in std::env::vars_os() {
+        let k = k.to_string_lossy().into_owned();
+        if k.starts_with("CARGO_PKG_") || k.starts_with("CARGO_BIN_") || k == "CARGO_MANIFEST_DIR" || k == "CARGO_CRATE_NAME" || k == "CARGO_PRIMARY_PACKAGE" {
+            cmd.env_remove(k);
+        }
+    }
+    let start = Instant::now();
+    let out = cmd.output().expect("cargo runs");
+    (out, start.elapsed())
+}
+
+/// The built dynamic library `lib<name>.so` of a crate built into `target_dir`.
+pub fn built_library(target_dir: &Path, name: &str) -> PathBuf {
+    let file = format!("{}{name}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    let profile = if release() { "release" } else { "debug" };
+    let dir = target_dir.join(profile);
+    [dir.join(&file), dir.join("deps").join(&file)].into_iter().find(|p| p.is_file()).unwrap_or_else(|| panic!("no {file} in {}", dir.display()))
+}
+
+/// A fresh, empty directory under the target directory for one test.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = target_dir().join("stride-tests").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
