@@ -48,6 +48,16 @@ fn the_build_reuses_the_workspace_dependencies() {
 }
 
 #[test]
+fn its_unit_tests_pass() {
+    plugin_dir();
+    let example = root().join("examples/third_party_plugin");
+    let mut cmd = cargo_command(&example, &target_dir(), "test");
+    let out = cmd.output().unwrap();
+    assert!(out.status.success(), "cargo test in examples/third_party_plugin failed:\n{}\n{}", text(&out.stdout), text(&out.stderr));
+    assert!(text(&out.stdout).contains("test result: ok. 6 passed"), "{}", text(&out.stdout));
+}
+
+#[test]
 fn stride_plugins_lists_it_from_stride_plugin_path() {
     let dir = plugin_dir();
     let out = stride().arg("plugins").env("STRIDE_PLUGIN_PATH", dir).output().unwrap();

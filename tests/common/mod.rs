@@ -37,9 +37,18 @@ pub fn release() -> bool {
 /// `cargo build` of the crate at `manifest_dir` into `target_dir`, in the
 /// profile of the binary under test; returns the output and the build time.
 pub fn cargo_build(manifest_dir: &Path, target_dir: &Path) -> (Output, Duration) {
+    let mut cmd = cargo_command(manifest_dir, target_dir, "build");
+    let start = Instant::now();
+    let out = cmd.output().expect("cargo runs");
+    (out, start.elapsed())
+}
+
+/// `cargo <subcommand>` for the crate at `manifest_dir`, built into
+/// `target_dir` in the profile of the binary under test.
+pub fn cargo_command(manifest_dir: &Path, target_dir: &Path, subcommand: &str) -> Command {
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.arg("build").arg("--manifest-path").arg(manifest_dir.join("Cargo.toml")).env("CARGO_TARGET_DIR", target_dir);
+    cmd.arg(subcommand).arg("--manifest-path").arg(manifest_dir.join("Cargo.toml")).env("CARGO_TARGET_DIR", target_dir);
     if release() {
         cmd.arg("--release");
     }
@@ -50,9 +59,7 @@ pub fn cargo_build(manifest_dir: &Path, target_dir: &Path) -> (Output, Duration)
             cmd.env_remove(k);
         }
     }
-    let start = Instant::now();
-    let out = cmd.output().expect("cargo runs");
-    (out, start.elapsed())
+    cmd
 }
 
 /// The built dynamic library `lib<name>.so` of a crate built into `target_dir`.

@@ -52,6 +52,17 @@ impl ConfigError {
         self.located_in(text, 0..text.len())
     }
 
+    /// Like [`located_in`](Self::located_in); when the key is not written
+    /// in `span` (a missing key), points at the start of `span` instead.
+    pub fn located_in_or_at_start(self, text: &str, span: std::ops::Range<usize>) -> Self {
+        let start = span.start;
+        let mut e = self.located_in(text, span);
+        if e.line == 0 && start < text.len() {
+            (e.line, e.column) = line_column(text, start);
+        }
+        e
+    }
+
     /// Like [`located`](Self::located), searching only the byte range `span`
     /// (a table of the file); also adds a typo suggestion from the message.
     pub fn located_in(mut self, text: &str, span: std::ops::Range<usize>) -> Self {
@@ -79,7 +90,8 @@ pub fn load_toml_file<T: DeserializeOwned>(path: &Path) -> Result<T, ConfigError
 pub fn parse_toml_str<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, ConfigError> {
     let de = toml::de::Deserializer::parse(text).map_err(|e| from_toml(&e, text, path, String::new()))?;
     serde_path_to_error::deserialize(de).map_err(|e| {
-        let key = e.path().to_string();
+        // `toml::Spanned` shows up in the path as a private field: drop it.
+        let key = e.path().to_string().replace(".$__serde_spanned_private_value", "");
         let key = if key == "." { String::new() } else { key };
         from_toml(e.inner(), text, path, key)
     })
@@ -179,6 +191,22 @@ mod tests {
     fn syntax_error_has_position() {
         let e = err("name = \"a\"\n[gains\n");
         assert_eq!(e.line, 2);
+    }
+
+    #[test]
+    fn spanned_wrapper_is_not_part_of_the_key() {
+        #[derive(Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct Stage {
+            kind: String,
+        }
+        #[derive(Deserialize, Debug)]
+        #[allow(dead_code)]
+        struct Stages {
+            stages: Vec<toml::Spanned<Stage>>,
+        }
+        let e = parse_toml_str::<Stages>("[[stages]]\nkind = 1\n", Path::new("x.toml")).unwrap_err();
+        assert_eq!(e.key, "stages[0].kind", "{e}");
     }
 
     #[test]

@@ -19,17 +19,39 @@ pub struct LoadedConfig {
 /// deserialises the result.
 pub fn load_run_config(path: &Path, overrides: &[String]) -> Result<LoadedConfig, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::at_key(path, "", format!("cannot read: {e}")))?;
+    let original = text.clone();
     let text = if overrides.is_empty() {
         text
     } else {
         let mut table: toml::Table = parse_toml_str(&text, path)?;
         for o in overrides {
-            apply_override(&mut table, o).map_err(|m| ConfigError::at_key(Path::new("--set"), o.split('=').next().unwrap_or(""), m))?;
+            apply_override(&mut table, o).map_err(|m| ConfigError::at_key(path, o.split('=').next().unwrap_or("").trim(), format!("--set {o}: {m}")))?;
         }
-        format!("# effective config: {} with --set {}\n{}", path.display(), overrides.join(" --set "), toml::to_string(&table).map_err(|e| ConfigError::at_key(path, "", e.to_string()))?)
+        format!("{EFFECTIVE_HEADER}{} with --set {}\n{}", path.display(), overrides.join(" --set "), toml::to_string(&table).map_err(|e| ConfigError::at_key(path, "", e.to_string()))?)
     };
-    let config = parse_toml_str(&text, path)?;
+    let config = parse_toml_str(&text, path).map_err(|e| if overrides.is_empty() { e } else { relocate(e, &original, overrides) })?;
     Ok(LoadedConfig { path: path.to_path_buf(), text, config })
+}
+
+/// The first line of the effective text of a config with `--set` overrides.
+pub(crate) const EFFECTIVE_HEADER: &str = "# effective config: ";
+
+/// An error found in the effective text of a config with overrides: its line
+/// there means nothing to the user. Blame the override that set the key, or
+/// else locate the key in the file as written.
+fn relocate(e: ConfigError, original: &str, overrides: &[String]) -> ConfigError {
+    let culprit = overrides.iter().find(|o| {
+        let key = o.split('=').next().unwrap_or("").trim();
+        !key.is_empty() && (e.key == key || e.key.starts_with(&format!("{key}.")) || e.key.starts_with(&format!("{key}[")))
+    });
+    let mut e = ConfigError { line: 0, column: 0, ..e };
+    match culprit {
+        Some(o) => {
+            e.message = format!("{} (from --set {o})", e.message);
+            e
+        }
+        None => e.located(original),
+    }
 }
 
 /// One segment of a dotted key: a name and an optional array index.
@@ -89,6 +111,22 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn errors_after_overrides_blame_the_override_or_point_into_the_file() {
+        let dir = std::env::temp_dir().join(format!("stride-load-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("c.toml");
+        std::fs::write(&path, "# a comment\nrobot = \"r\"\nrate_hz = 1000.0\nstages = []\n\n[bridge]\nkind = \"mujoco\"\n").unwrap();
+        let e = load_run_config(&path, &["rate_hz=\"fast\"".into()]).unwrap_err();
+        assert_eq!((e.line, e.key.as_str()), (0, "rate_hz"));
+        assert!(e.message.ends_with("(from --set rate_hz=\"fast\")"), "{e}");
+        // An error elsewhere is located in the file as written (line 6), not in the effective text.
+        std::fs::write(&path, "robot = \"r\"\nrate_hz = 1000.0\nstages = []\n\n[bridge]\nkindd = \"mujoco\"\n").unwrap();
+        let e = load_run_config(&path, &["duration_s=2.0".into()]).unwrap_err();
+        assert_eq!((e.line, e.key.as_str()), (6, "bridge.kindd"), "{e}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
 
     #[test]
     fn overrides_set_nested_keys_arrays_and_inline_tables() {

@@ -38,8 +38,15 @@ pub fn robot_dir(config: &LoadedConfig) -> PathBuf {
 /// Loads the robot, finds the plug-ins and creates every stage and task.
 pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoader), BuildError> {
     let cfg = &loaded.config;
-    let file = loaded.path.as_path();
     let text = loaded.text.as_str();
+    // With `--set` overrides, positions are in the effective text, not in the file as written.
+    let effective;
+    let file = if text.starts_with(crate::config::EFFECTIVE_HEADER) {
+        effective = PathBuf::from(format!("{} (effective config with --set)", loaded.path.display()));
+        effective.as_path()
+    } else {
+        loaded.path.as_path()
+    };
     let err = |key: &str, msg: String| ConfigError::at_key(file, key, msg).located(text);
     if !(cfg.rate_hz.is_finite() && cfg.rate_hz > 0.0) {
         return Err(err("rate_hz", format!("expected a positive rate, got {}", cfg.rate_hz)).into());
@@ -55,8 +62,9 @@ pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoad
     }
 
     let mut slots = Vec::with_capacity(cfg.stages.len());
+    let starts: Vec<usize> = cfg.stages.iter().map(|s| s.span().start).collect();
     for (i, spanned) in cfg.stages.iter().enumerate() {
-        let span = spanned.span();
+        let span = stage_span(text, spanned.span(), starts.get(i + 1).copied());
         let stage = spanned.get_ref();
         let key = format!("stages[{i}]");
         let here = |k: &str, msg: String| ConfigError::at_key(file, format!("{key}.{k}"), msg).located_in(text, span.clone());
@@ -75,8 +83,9 @@ pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoad
         let mut tasks = Vec::with_capacity(stage.tasks.len());
         for (j, task) in stage.tasks.iter().enumerate() {
             let task_key = format!("{key}.tasks[{j}]");
+            let span = task_span(text, span.clone(), j);
             let kind = task.get("kind").and_then(|k| k.as_str()).ok_or_else(|| {
-                ConfigError::at_key(file, format!("{task_key}.kind"), "every task needs `kind = \"<task plug-in>\"`").located_in(text, span.clone())
+                ConfigError::at_key(file, format!("{task_key}.kind"), "every task needs `kind = \"<task plug-in>\"`").located_in_or_at_start(text, span.clone())
             })?;
             let (_, task_entry) = loader.task(kind).map_err(|e| match e {
                 PluginError::Unknown { .. } => BuildError::Config(ConfigError::at_key(file, format!("{task_key}.kind"), e.to_string()).located_in(text, span.clone())),
@@ -84,6 +93,8 @@ pub fn build_controller(loaded: &LoadedConfig) -> Result<(Controller, PluginLoad
             })?;
             let mut table = task.clone();
             table.remove("kind");
+            // `name` labels the task in messages; it is not a task parameter.
+            table.remove("name");
             let name = table.get("name").and_then(|n| n.as_str()).unwrap_or(kind).to_string();
             let params = Params::new(&table, file, text, span.clone(), &task_key);
             let created = guarded_create(file, &task_key, || (task_entry.create)(&params, &robot)).map_err(|e| e.located_in(text, span.clone()))?;
@@ -109,4 +120,73 @@ fn guarded_create<T>(file: &Path, key: &str, f: impl FnOnce() -> Result<T, Confi
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| {
         Err(ConfigError::at_key(file, key, format!("panicked while reading its parameters: {}", crate::plugin::panic_message(&*p))))
     })
+}
+
+/// The byte range of a stage's table in the config text. `toml` spans an
+/// element of an array of tables (`[[stages]]`) by its header alone; the
+/// table runs on to the next `[[stages]]`, or to the first header that is
+/// not one of its sub-tables (`[stages.params]`, `[[stages.tasks]]`).
+fn stage_span(text: &str, span: std::ops::Range<usize>, next_stage: Option<usize>) -> std::ops::Range<usize> {
+    let header_only = text.get(span.clone()).is_some_and(|h| h.trim_start().starts_with("[["));
+    if !header_only {
+        return span;
+    }
+    let mut end = next_stage.unwrap_or(text.len()).max(span.end).min(text.len());
+    let mut offset = span.end;
+    for line in text.get(span.end..end).unwrap_or("").split_inclusive('\n') {
+        let header = line.trim_start();
+        if header.starts_with('[') && !header.trim_start_matches('[').trim_start().starts_with("stages.") {
+            end = offset;
+            break;
+        }
+        offset += line.len();
+    }
+    span.start..end
+}
+
+/// The byte range of the `j`-th `[[stages.tasks]]` table within a stage's
+/// range (the stage's range when the tasks are written another way).
+fn task_span(text: &str, stage: std::ops::Range<usize>, j: usize) -> std::ops::Range<usize> {
+    let Some(body) = text.get(stage.clone()) else { return stage };
+    let mut headers = Vec::new();
+    let mut offset = 0;
+    for line in body.split_inclusive('\n') {
+        let t = line.trim();
+        if t.starts_with("[[") && t.trim_start_matches('[').trim_end_matches(']').trim() == "stages.tasks" {
+            headers.push(stage.start + offset);
+        }
+        offset += line.len();
+    }
+    match headers.get(j) {
+        Some(&start) => start..headers.get(j + 1).copied().unwrap_or(stage.end),
+        None => stage,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = "robot = \"r\"\n\n[[stages]]\nplugin = \"a\"\n[stages.params]\nkp = 1\n[[stages.tasks]]\nkind = \"x\"\n[[stages.tasks]]\nkind = \"y\"\n\n[[stages]]\nplugin = \"b\"\n\n[scenario]\nstand_until_s = 1.0\n";
+
+    #[test]
+    fn a_stage_spans_its_sub_tables_up_to_the_next_stage_or_table() {
+        let first = TEXT.find("[[stages]]").unwrap();
+        let second = TEXT.rfind("[[stages]]").unwrap();
+        let span = stage_span(TEXT, first..first + 10, Some(second));
+        assert!(TEXT[span.clone()].contains("kp = 1") && TEXT[span.clone()].contains("kind = \"y\"") && !TEXT[span].contains("plugin = \"b\""));
+        let span = stage_span(TEXT, second..second + 10, None);
+        assert!(TEXT[span.clone()].contains("plugin = \"b\"") && !TEXT[span].contains("scenario"));
+        // An inline table's span is already whole.
+        assert_eq!(stage_span("stages = [{ plugin = \"a\" }]", 10..26, None), 10..26);
+    }
+
+    #[test]
+    fn a_task_spans_its_own_table() {
+        let first = TEXT.find("[[stages]]").unwrap();
+        let stage = stage_span(TEXT, first..first + 10, TEXT.rfind("[[stages]]"));
+        assert_eq!(TEXT[task_span(TEXT, stage.clone(), 1)].trim(), "[[stages.tasks]]\nkind = \"y\"");
+        assert!(TEXT[task_span(TEXT, stage.clone(), 0)].contains("\"x\"") && !TEXT[task_span(TEXT, stage.clone(), 0)].contains("\"y\""));
+        assert_eq!(task_span(TEXT, stage.clone(), 5), stage);
+    }
 }

@@ -79,6 +79,7 @@ fn yes() -> bool {
 }
 
 /// The stage: everything sized at creation, nothing allocated per tick.
+#[derive(Debug)]
 pub struct PostureHold {
     posture: Vec<f64>,
     kp: Vec<f64>,
