@@ -1,19 +1,86 @@
-//! Helpers for the end-to-end tests: the `stride` binary, free loopback
-//! ports, run folders, CSV logs.
+//! Helpers shared by the integration tests: the `stride` binary, free
+//! loopback ports, run folders and their logs, and building crates outside
+//! the workspace (the example third-party plug-in, the mismatched plug-in).
 
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::time::{Duration, Instant};
 
-pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The `stride` binary under test.
 pub fn stride() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_stride"));
-    c.current_dir(root());
-    c
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_stride"));
+    cmd.current_dir(root()).env_remove("STRIDE_PLUGIN_PATH");
+    cmd
+}
+
+/// The directory of the `stride` binary (`<target>/release` or `<target>/debug`).
+pub fn profile_dir() -> PathBuf {
+    Path::new(env!("CARGO_BIN_EXE_stride")).parent().unwrap().to_path_buf()
+}
+
+/// The workspace's target directory.
+pub fn target_dir() -> PathBuf {
+    profile_dir().parent().unwrap().to_path_buf()
+}
+
+/// Whether the binary under test was built with the release profile (a
+/// plug-in must be built with the same one: its record says so).
+pub fn release() -> bool {
+    profile_dir().file_name().is_some_and(|n| n != "debug")
+}
+
+/// `cargo build` of the crate at `manifest_dir` into `target_dir`, in the
+/// profile of the binary under test; returns the output and the build time.
+pub fn cargo_build(manifest_dir: &Path, target_dir: &Path) -> (Output, Duration) {
+    let mut cmd = cargo_command(manifest_dir, target_dir, "build");
+    let start = Instant::now();
+    let out = cmd.output().expect("cargo runs");
+    (out, start.elapsed())
+}
+
+/// `cargo <subcommand>` for the crate at `manifest_dir`, built into
+/// `target_dir` in the profile of the binary under test.
+pub fn cargo_command(manifest_dir: &Path, target_dir: &Path, subcommand: &str) -> Command {
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut cmd = Command::new(cargo);
+    cmd.arg(subcommand).arg("--manifest-path").arg(manifest_dir.join("Cargo.toml")).env("CARGO_TARGET_DIR", target_dir);
+    if release() {
+        cmd.arg("--release");
+    }
+    // Nothing of the outer cargo's per-package environment should leak in.
+    for (k, _) in std::env::vars_os() {
+        let k = k.to_string_lossy().into_owned();
+        if k.starts_with("CARGO_PKG_") || k.starts_with("CARGO_BIN_") || k == "CARGO_MANIFEST_DIR" || k == "CARGO_CRATE_NAME" || k == "CARGO_PRIMARY_PACKAGE" {
+            cmd.env_remove(k);
+        }
+    }
+    cmd
+}
+
+/// The built dynamic library `lib<name>.so` of a crate built into `target_dir`.
+pub fn built_library(target_dir: &Path, name: &str) -> PathBuf {
+    let file = format!("{}{name}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
+    let profile = if release() { "release" } else { "debug" };
+    let dir = target_dir.join(profile);
+    [dir.join(&file), dir.join("deps").join(&file)].into_iter().find(|p| p.is_file()).unwrap_or_else(|| panic!("no {file} in {}", dir.display()))
+}
+
+/// A fresh, empty directory under the target directory for one test.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = target_dir().join("stride-tests").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
 }
 
 /// A loopback port nobody listens on right now.
@@ -25,26 +92,19 @@ pub fn free_port() -> u16 {
 /// that tests running in parallel do not see each other.
 pub fn isolated(id: &str) -> Vec<String> {
     let port = free_port();
-    vec![
-        "--set".into(),
-        format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"),
-        "--set".into(),
-        format!("bridge.id=\"{id}-{port}\""),
-    ]
+    vec!["--set".into(), format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"), "--set".into(), format!("bridge.id=\"{id}-{port}\"")]
 }
 
-/// A scratch folder for a run, removed first if it exists.
+/// A run folder for a test (removed first if it exists; `stride run` creates it).
 pub fn run_dir(name: &str) -> PathBuf {
-    let d = root().join("target").join("e2e").join(name);
+    let d = target_dir().join("e2e").join(name);
     let _ = std::fs::remove_dir_all(&d);
     d
 }
 
-/// `stride run CONFIG --out DIR --quiet` plus `extra`.
+/// `stride run CONFIG --out DIR --quiet` on its own endpoint, plus `extra`.
 pub fn stride_run(config: &str, dir: &Path, id: &str, extra: &[&str]) -> Output {
-    let mut c = stride();
-    c.args(["run", config, "--quiet", "--out"]).arg(dir).args(isolated(id)).args(extra);
-    c.output().expect("run stride")
+    stride().args(["run", config, "--quiet", "--out"]).arg(dir).args(isolated(id)).args(extra).output().expect("run stride")
 }
 
 /// The telemetry log as a header and rows of numbers.
@@ -56,6 +116,7 @@ pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     (header, rows)
 }
 
+/// A run's `summary.json`.
 pub fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
