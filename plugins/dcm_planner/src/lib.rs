@@ -62,6 +62,7 @@
 //! foot_radius = 0.032      # landing height above the ground [m]
 //! ground_height = 0.0
 //! adapt_timing = true      # false: τ fixed at τ_nom
+//! velocity_feedback = 0.0  # k_v [1/s]: integral correction of the walking velocity (0: open loop, as the seed)
 //! backend = "active_set"   # or "clarabel" (allocates per solve)
 //! t_margin = 0.001         # ε of τ ≥ e^{ω₀ max(T_min, t+ε)} [s] (capped at dt)
 //! early_touchdown = true
@@ -118,6 +119,9 @@ pub struct DcmPlannerParams {
     pub ground_height: f64,
     pub weights: Weights,
     pub adapt_timing: bool,
+    /// Integral gain k_v [1/s] of the walking-velocity correction (0: the
+    /// seed's open-loop nominal step length): see [`velocity_correction`].
+    pub velocity_feedback: f64,
     pub backend: QpBackend,
     pub t_margin: f64,
     pub early_touchdown: bool,
@@ -145,6 +149,7 @@ impl Default for DcmPlannerParams {
             ground_height: 0.0,
             weights: Weights::default(),
             adapt_timing: true,
+            velocity_feedback: 0.0,
             backend: QpBackend::ActiveSet,
             t_margin: 0.001,
             early_touchdown: true,
@@ -186,8 +191,28 @@ pub struct DcmPlanner {
     last_xi: Vector3<f64>,
     qp_failures: u64,
     early_touchdowns: u64,
+    /// Integrated walking-velocity correction (heading frame) [m/s].
+    velocity_bias: [f64; 2],
     /// Last QP's inputs (for tests and telemetry).
     pub last_inputs: Option<StepInputs>,
+}
+
+/// Largest walking-velocity correction [m/s], per axis.
+const MAX_VELOCITY_BIAS: f64 = 0.5;
+
+/// The walking-velocity correction: the LIPM's nominal step length
+/// `L = v T` realises `v` only as far as the robot is a LIPM, so the
+/// velocity the nominal is computed for is `v + b` with
+/// `ḃ = k_v (v − v_meas)` (an integrator on the tracking error, clamped to
+/// ±0.5 m/s), `v_meas` the CoM velocity in the heading frame. Returns the
+/// updated bias.
+pub fn velocity_correction(bias: [f64; 2], command: [f64; 2], measured: [f64; 2], gain: f64, dt: f64) -> [f64; 2] {
+    let mut out = bias;
+    for k in 0..2 {
+        let b = bias[k] + gain * (command[k] - measured[k]) * dt;
+        out[k] = if b.is_finite() { b.clamp(-MAX_VELOCITY_BIAS, MAX_VELOCITY_BIAS) } else { bias[k] };
+    }
+    out
 }
 
 fn yaw_of(r: &Matrix3<f64>) -> f64 {
@@ -265,6 +290,7 @@ impl DcmPlanner {
             last_xi: Vector3::zeros(),
             qp_failures: 0,
             early_touchdowns: 0,
+            velocity_bias: [0.0; 2],
             last_inputs: None,
         })
     }
@@ -417,6 +443,15 @@ impl Stage for DcmPlanner {
             _ => ([0.0, 0.0], 0.0),
         };
         self.heading += yaw_rate * dt;
+        self.velocity_bias = match phase {
+            Phase::Walk if self.params.velocity_feedback > 0.0 => {
+                let (sn, cs) = self.heading.sin_cos();
+                let measured = [cs * vc.x + sn * vc.y, -sn * vc.x + cs * vc.y];
+                velocity_correction(self.velocity_bias, v, measured, self.params.velocity_feedback, dt)
+            }
+            _ => [0.0; 2],
+        };
+        let v = [v[0] + self.velocity_bias[0], v[1] + self.velocity_bias[1]];
         if self.heading.abs() > std::f64::consts::PI {
             self.heading = (self.heading + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
         }

@@ -527,3 +527,22 @@ fn qp_timing_measurement() {
         eprintln!("step QP (7 vars, 2 eq, 2 ineq, 5 bounds) {backend:?}: median {:.2} µs, p99 {:.2} µs", times[n / 2], times[n * 99 / 100]);
     }
 }
+
+#[test]
+fn velocity_correction_integrates_the_tracking_error_and_is_bounded() {
+    use crate::velocity_correction;
+    // 0.25 m/s short of 1.0 m/s for 1 s at k_v = 0.5 → +0.125 m/s.
+    let mut b = [0.0, 0.0];
+    for _ in 0..1000 {
+        b = velocity_correction(b, [1.0, 0.0], [0.75, 0.0], 0.5, 1e-3);
+    }
+    assert!((b[0] - 0.125).abs() < 1e-9 && b[1].abs() < 1e-12, "{b:?}");
+    // Clamped at ±0.5 m/s; a non-finite measurement leaves it unchanged.
+    for _ in 0..100_000 {
+        b = velocity_correction(b, [1.0, -1.0], [0.0, 0.0], 0.5, 1e-3);
+    }
+    assert_eq!(b, [0.5, -0.5]);
+    assert_eq!(velocity_correction(b, [1.0, 0.0], [f64::NAN, 0.0], 0.5, 1e-3), [0.5, -0.5]);
+    // Gain 0: the seed's open-loop nominal.
+    assert_eq!(velocity_correction([0.0; 2], [1.0, 0.0], [0.0, 0.0], 0.0, 1e-3), [0.0; 2]);
+}
