@@ -63,7 +63,10 @@ impl BridgeProcess {
             .args(["--initial-q", &serde_json::to_string(&q0).expect("numbers")])
             .args(["--pushes", &serde_json::to_string(&pushes).expect("json")])
             .args(["--duration", &format!("{}", duration + 1.0)])
-            .args(["--watchdog-ms", &format!("{}", cfg.bridge.watchdog_ms)]);
+            .args(["--watchdog-ms", &format!("{}", cfg.bridge.watchdog_ms)])
+            // Lockstep stays lockstep (deterministic) through wall-clock stalls
+            // shorter than this: the bridge waits as long as the controller does.
+            .args(["--lockstep-timeout-ms", &format!("{}", cfg.bridge.lockstep_timeout_ms)]);
         if cfg.bridge.fixed_base {
             cmd.arg("--fixed-base");
         }

@@ -301,7 +301,7 @@ pub const SCHEMA: &[SchemaKey] = &[
     key("bridge.fixed_base", "bool", "false", "weld the base to the world at the initial pose"),
     key("bridge.initial_height", "float", "standing height", "initial base height [m]"),
     key("bridge.watchdog_ms", "float", "50.0", "no state within this time stops the controller (in lockstep: once the bridge is gone); no command within it makes the bridge damp the joints"),
-    key("bridge.lockstep_timeout_ms", "float", "2000.0", "in lockstep, how long the controller waits for a state while the bridge is alive"),
+    key("bridge.lockstep_timeout_ms", "float", "2000.0", "in lockstep, how long the controller waits for a state while the bridge is alive, and the MuJoCo bridge for a command"),
     key("bridge.id", "string", "robot name", "robot instance id in the zenoh key space"),
     key("bridge.python", "path", ".venv/bin/python", "Python interpreter for the MuJoCo bridge"),
     key("transport.mode", "\"peer\" | \"client\"", "\"peer\"", "zenoh session mode"),
