@@ -31,6 +31,23 @@ pub use telemetry::{TelemetryPublisher, TelemetryStats, TelemetrySubscriber};
 pub use zenoh;
 
 use std::time::Duration;
+use zenoh::Wait;
+use zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use zenoh::pubsub::Subscriber;
+use zenoh::sample::Sample;
+
+/// A subscriber on `key` keeping up to `capacity` unread samples.
+pub(crate) fn fifo_subscriber(
+    session: &zenoh::Session,
+    key: String,
+    capacity: usize,
+) -> Result<Subscriber<FifoChannelHandler<Sample>>, TransportError> {
+    session
+        .declare_subscriber(key)
+        .with(FifoChannel::new(capacity))
+        .wait()
+        .map_err(TransportError::zenoh)
+}
 
 /// Errors of the transport layer. A receive timeout is its own variant: it is
 /// what the controller's watchdog acts on.

@@ -4,7 +4,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use zenoh::Wait;
-use zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
 use zenoh::query::Queryable;
 use zenoh::sample::Sample;
@@ -171,12 +171,7 @@ impl BridgeEvents {
         keys: &Keys,
         capacity: usize,
     ) -> Result<Self, TransportError> {
-        let sub = session
-            .declare_subscriber(keys.bridge_event())
-            .with(FifoChannel::new(capacity))
-            .wait()
-            .map_err(TransportError::zenoh)?;
-        Ok(Self { sub })
+        Ok(Self { sub: super::fifo_subscriber(session, keys.bridge_event(), capacity)? })
     }
 
     /// Next event as parsed JSON, waiting up to `timeout`.

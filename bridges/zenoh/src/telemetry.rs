@@ -7,7 +7,7 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use zenoh::Wait;
-use zenoh::handlers::{FifoChannel, FifoChannelHandler};
+use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::Sample;
@@ -158,12 +158,7 @@ impl TelemetrySubscriber {
         keys: &Keys,
         capacity: usize,
     ) -> Result<Self, TransportError> {
-        let sub = session
-            .declare_subscriber(keys.telemetry())
-            .with(FifoChannel::new(capacity))
-            .wait()
-            .map_err(TransportError::zenoh)?;
-        Ok(Self { sub })
+        Ok(Self { sub: super::fifo_subscriber(session, keys.telemetry(), capacity)? })
     }
 
     /// Next message, waiting up to `timeout`.

@@ -79,6 +79,8 @@ pub struct JointPd {
     kp: Vec<f64>,
     kd: Vec<f64>,
     feedforward: Feedforward,
+    /// This tick's reference accelerations q̈_des (scratch).
+    acceleration: Vec<f64>,
 }
 
 impl StagePlugin for JointPd {
@@ -100,6 +102,7 @@ impl StagePlugin for JointPd {
             kp: gains(&p.kp, "kp", |j| j.kp)?,
             kd: gains(&p.kd, "kd", |j| j.kd)?,
             feedforward: p.feedforward,
+            acceleration: vec![0.0; n],
         })
     }
 }
@@ -120,16 +123,19 @@ impl Stage for JointPd {
         let d = &ctx.dynamics.data;
         let n = self.center.len();
         for j in 0..n {
-            let (q, qd, _) = self.reference(j, ctx.time);
+            let (q, qd, qdd) = self.reference(j, ctx.time);
             cmd.q_des[j] = q;
             cmd.qd_des[j] = qd;
             cmd.kp[j] = self.kp[j];
             cmd.kd[j] = self.kd[j];
+            self.acceleration[j] = qdd;
+        }
+        for j in 0..n {
             cmd.tau_ff[j] = match self.feedforward {
                 Feedforward::None => 0.0,
                 Feedforward::Gravity => d.gravity_torque[6 + j],
                 Feedforward::InverseDynamics => {
-                    let inertial: f64 = (0..n).map(|k| d.mass_matrix[(6 + j, 6 + k)] * self.reference(k, ctx.time).2).sum();
+                    let inertial: f64 = (0..n).map(|k| d.mass_matrix[(6 + j, 6 + k)] * self.acceleration[k]).sum();
                     inertial + d.nle[6 + j]
                 }
             };
