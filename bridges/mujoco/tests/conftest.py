@@ -20,7 +20,7 @@ from stride_mujoco import wire  # noqa: E402
 from stride_mujoco.bridge import Keys, zenoh_config  # noqa: E402
 
 MINI = HERE / "robot_mini"
-POINT_FOOT = Path("/work/wt-robots/robots/point_foot")
+POINT_FOOT = REPO / "robots" / "point_foot"
 
 
 def free_port() -> int:

@@ -230,7 +230,6 @@ def test_realtime_counts_late_commands():
     assert any(e["event"] == "late_commands" for e in ctl.events), [e["event"] for e in ctl.events]
 
 
-@pytest.mark.skipif(not POINT_FOOT.exists(), reason="robots/point_foot not available")
 def test_point_foot_stands_under_joint_pd():
     """The real robot folder: URDF joint order, robot.toml contacts, keyframe start."""
     import tomllib
