@@ -154,7 +154,9 @@ def point_foot():
     for side in ("left", "right"):
         for k, v in PF["standing"].items():
             standing[f"{side}_{k}"] = v
-    contacts = [dict(name=f"{s}_foot", kind="point", frame=f"{s}_foot") for s in ("left", "right")]
+    # The foot is a sphere: its contact is the sphere's lowest point, which stays
+    # at rest while the sphere rolls under the shin (the centre moves by r·θ).
+    contacts = [dict(name=f"{s}_foot", kind="ball", frame=f"{s}_foot", radius=PF["foot_r"]) for s in ("left", "right")]
     return b, standing, contacts
 
 
@@ -245,8 +247,8 @@ def standing_height(urdf, standing, contacts):
     zs = []
     for c in contacts:
         T = data.oMf[model.getFrameId(c["frame"], pin.FrameType.BODY)]
-        if c["kind"] == "point":
-            zs.append(T.translation[2] - PF["foot_r"])
+        if c["kind"] == "ball":
+            zs.append(T.translation[2] - c["radius"])
         else:
             a = T.rotation @ np.array(c["axis"])
             n = np.array([0, 0, 1.0])

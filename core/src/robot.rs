@@ -2,7 +2,7 @@
 //! single source of truth for kinematics and inertia) and the MuJoCo scene.
 //!
 //! `robot.toml` adds what a URDF does not say: which frames touch the ground
-//! and how (a point, or a rolling wheel), the IMU frame, the nominal standing
+//! and how (a point, a rolling ball or a rolling wheel), the IMU frame, the nominal standing
 //! posture, and per-joint limits and default gains.
 
 use crate::algorithms::{ReferenceFrame, point_classical_acceleration, point_jacobian};
@@ -48,6 +48,7 @@ struct ContactSpec {
 #[serde(rename_all = "snake_case")]
 enum ContactKindSpec {
     Point,
+    Ball,
     Wheel,
 }
 
@@ -75,6 +76,11 @@ pub struct JointSpec {
 pub enum ContactGeometry {
     /// At the origin of its frame.
     Point,
+    /// A rigid ball of `radius` centred at the origin of its frame (a
+    /// point foot's sphere), rolling on flat ground: the contact is the
+    /// ball's lowest point, so a ball that rolls without slipping has a
+    /// contact point at rest while its centre moves by r·θ.
+    Ball { radius: f64 },
     /// A wheel of `radius` about `axis` (in the wheel frame) rolling on flat
     /// ground; the contact is the wheel's lowest point.
     Wheel { radius: f64, axis: Vector3<f64> },
@@ -101,9 +107,11 @@ pub struct ContactPoint {
 }
 
 impl Contact {
-    /// The contact point on flat ground with normal `n` (world z). For a wheel
-    /// with centre c and world axis a: `t = a × n`, `d = normalize(t × a)`,
-    /// `p = c − r d` (the point of the rim closest to the ground).
+    /// The contact point on flat ground with normal `n` (world z). For a ball
+    /// with centre c: `p = c − r n`, in a frame with z = n and x the foot
+    /// frame's x projected on the ground. For a wheel with centre c and world
+    /// axis a: `t = a × n`, `d = normalize(t × a)`, `p = c − r d` (the point of
+    /// the rim closest to the ground), x along t (the rolling direction).
     /// Needs `forward_kinematics` at q.
     pub fn point(&self, model: &Model, data: &Data) -> ContactPoint {
         let f = &model.frames[self.frame];
@@ -112,6 +120,12 @@ impl Contact {
             ContactGeometry::Point => {
                 ContactPoint { joint: f.parent_joint, position: placement.translation, rotation: placement.rotation }
             }
+            ContactGeometry::Ball { radius } => {
+                let n = Vector3::z();
+                let x_foot = placement.rotation.column(0).into_owned();
+                let rotation = ground_frame(&(x_foot - n * n.dot(&x_foot)), &n);
+                ContactPoint { joint: f.parent_joint, position: placement.translation - n * radius, rotation }
+            }
             ContactGeometry::Wheel { radius, axis } => {
                 let n = Vector3::z();
                 let a = placement.rotation * axis;
@@ -119,9 +133,7 @@ impl Contact {
                 let d = t.cross(&a);
                 let norm = d.norm();
                 let d = if norm > 1e-9 { d / norm } else { n };
-                let x = if t.norm() > 1e-9 { t.normalize() } else { Vector3::x() };
-                let rotation = Matrix3::from_columns(&[x, n.cross(&x), n]);
-                ContactPoint { joint: f.parent_joint, position: placement.translation - d * radius, rotation }
+                ContactPoint { joint: f.parent_joint, position: placement.translation - d * radius, rotation: ground_frame(&t, &n) }
             }
         }
     }
@@ -140,6 +152,13 @@ impl Contact {
         let p = self.point(model, data);
         point_classical_acceleration(data, p.joint, &p.position, &p.rotation, ReferenceFrame::LocalWorldAligned)
     }
+}
+
+/// The contact frame on the ground: z along the normal `n`, x along
+/// `x_hint` (a direction in the ground plane; world x when it vanishes).
+fn ground_frame(x_hint: &Vector3<f64>, n: &Vector3<f64>) -> Matrix3<f64> {
+    let x = if x_hint.norm() > 1e-9 { x_hint.normalize() } else { Vector3::x() };
+    Matrix3::from_columns(&[x, n.cross(&x), *n])
 }
 
 /// A loaded robot: its model and everything `robot.toml` says about it.
@@ -203,6 +222,8 @@ impl Robot {
             let geometry = match (c.kind, c.radius, c.axis) {
                 (ContactKindSpec::Point, None, None) => ContactGeometry::Point,
                 (ContactKindSpec::Point, _, _) => return Err(cross(&format!("{key}.radius"), "a point contact takes no radius or axis".into())),
+                (ContactKindSpec::Ball, Some(r), None) if r > 0.0 && r.is_finite() => ContactGeometry::Ball { radius: r },
+                (ContactKindSpec::Ball, _, _) => return Err(cross(&format!("{key}.radius"), "a ball contact needs radius > 0 and takes no axis".into())),
                 (ContactKindSpec::Wheel, Some(r), Some(a)) if r > 0.0 && Vector3::from(a).norm() > 1e-9 => {
                     ContactGeometry::Wheel { radius: r, axis: Vector3::from(a).normalize() }
                 }

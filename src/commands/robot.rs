@@ -150,6 +150,7 @@ fn print_summary(robot: &Robot) {
     for c in &robot.contacts {
         let kind = match c.geometry {
             ContactGeometry::Point => "point".to_string(),
+            ContactGeometry::Ball { radius } => format!("rolling ball, r = {radius} m"),
             ContactGeometry::Wheel { radius, .. } => format!("rolling wheel, r = {radius} m"),
         };
         println!("    {:<20} {} on frame '{}'", c.name, kind, model.frames[c.frame].name);

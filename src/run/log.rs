@@ -46,7 +46,7 @@ pub fn channels(robot: &Robot, stage_names: &[String]) -> Channels {
     csv.push("step_duration".into());
     for c in &robot.contacts {
         csv.push(format!("{}_stance", c.name));
-        for what in ["target", "force", "pos"] {
+        for what in ["target", "force", "pos", "ref"] {
             for a in ["x", "y", "z"] {
                 csv.push(format!("{}_{what}_{a}", c.name));
             }
@@ -88,7 +88,7 @@ fn write_row(out: &mut impl Write, s: &TelemetrySample) -> std::io::Result<()> {
     write!(out, ",{},{}", s.steps, s.step_duration)?;
     for k in 0..s.stance.len() {
         write!(out, ",{}", s.stance[k] as u8)?;
-        for x in s.contact_target[k].iter().chain(&s.contact_force[k]).chain(&s.contact_position[k]) {
+        for x in s.contact_target[k].iter().chain(&s.contact_force[k]).chain(&s.contact_position[k]).chain(&s.contact_reference[k]) {
             write!(out, ",{x}")?;
         }
     }

@@ -66,10 +66,15 @@ def body_masses(model, cfg, child):
     return out
 
 
-def wheel_contact_point(c, R, a_local, r):
-    """Rolling wheel on flat ground: p = c - r d, d = normalize((a x n) x a)."""
+def rolling_contact_point(c, R, contact):
+    """Lowest point on flat ground (normal n = z) of a rolling contact with centre c.
+
+    Ball: p = c - r n. Wheel of world axis a: p = c - r d, d = normalize((a x n) x a)."""
     n = np.array([0.0, 0.0, 1.0])
-    a = R @ np.asarray(a_local, float)
+    r = contact["radius"]
+    if contact["kind"] == "ball":
+        return c - r * n
+    a = R @ np.asarray(contact["axis"], float)
     t = np.cross(a, n)
     d = np.cross(t, a)
     d /= np.linalg.norm(d)
@@ -112,17 +117,17 @@ def generate(name):
     LWA, LOCAL = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED, pin.ReferenceFrame.LOCAL
     joint_names = [model.names[j] for j in range(2, model.njoints)]
 
-    # contact frames: point contacts use the URDF frame; wheels get a body-fixed frame on the wheel
-    # joint, re-placed per state at the current contact point, world-aligned.
+    # contact frames: point contacts use the URDF frame; balls and wheels get a body-fixed frame on
+    # their body, re-placed per state at the current contact point, world-aligned.
     contacts = []
     for c in cfg["contacts"]:
         fid = model.getFrameId(c["frame"], pin.FrameType.BODY)
         assert fid < model.nframes, c
         rec = dict(c)
-        if c["kind"] == "wheel":
+        if c["kind"] in ("ball", "wheel"):
             f = model.frames[fid]
             cid = model.addFrame(pin.Frame(c["name"], f.parentJoint, fid, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-            rec["_wheel_fid"], rec["_fid"] = fid, cid
+            rec["_body_fid"], rec["_fid"] = fid, cid
         else:
             rec["_fid"] = fid
         contacts.append(rec)
@@ -137,14 +142,14 @@ def generate(name):
     states = []
     for _ in range(N_STATES):
         q, v, a = random_state(model, rng)
-        # place the wheel contact frames at this q
+        # place the rolling contact frames at this q
         pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
         for c in contacts:
-            if c["kind"] != "wheel":
+            if c["kind"] not in ("ball", "wheel"):
                 continue
-            Tw = data.oMf[c["_wheel_fid"]]
-            p = wheel_contact_point(Tw.translation, Tw.rotation, c["axis"], c["radius"])
+            Tw = data.oMf[c["_body_fid"]]
+            p = rolling_contact_point(Tw.translation, Tw.rotation, c)
             jid = model.frames[c["_fid"]].parentJoint
             oMj = data.oMi[jid]
             fr = model.frames[c["_fid"]]

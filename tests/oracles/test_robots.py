@@ -256,6 +256,9 @@ def test_robot_toml_schema(name):
     for c in cfg["contacts"]:
         if c["kind"] == "point":
             assert set(c) == {"name", "kind", "frame"}
+        elif c["kind"] == "ball":
+            assert set(c) == {"name", "kind", "frame", "radius"}
+            assert c["radius"] == FOOT_RADIUS[name]
         else:
             assert c["kind"] == "wheel" and set(c) == {"name", "kind", "frame", "radius", "axis"}
             assert 0.10 <= c["radius"] <= 0.13 and len(c["axis"]) == 3
@@ -287,12 +290,19 @@ def test_robot_toml_consistent(name):
         val = cfg["standing"]["joints"][jn]
         if r.urdf_joints[jn].get("type") == "revolute":
             assert float(lim.get("lower")) <= val <= float(lim.get("upper"))
-    # contacts: frames exist; point contacts have a scene site; wheels are wheel joints' links
+    # contacts: frames exist; point and ball contacts have a scene site (a ball's at the centre
+    # of a collision sphere of its radius); wheels are wheel joints' links
     for c in cfg["contacts"]:
         fid = r.model.getFrameId(c["frame"], pin.FrameType.BODY)
         assert fid < r.model.nframes, c["frame"]
-        if c["kind"] == "point":
-            assert r.mj_id(mujoco.mjtObj.mjOBJ_SITE, c["frame"]) >= 0
+        if c["kind"] in ("point", "ball"):
+            site = r.mj_id(mujoco.mjtObj.mjOBJ_SITE, c["frame"])
+            assert site >= 0
+            if c["kind"] == "ball":
+                geom = r.mjm.geom(f"{c['frame']}_collision")
+                assert geom.type[0] == mujoco.mjtGeom.mjGEOM_SPHERE
+                assert geom.size[0] == pytest.approx(c["radius"])
+                np.testing.assert_allclose(geom.pos, r.mjm.site_pos[site])
         else:
             jn = [n for n, ch in r.child.items() if ch == c["frame"]][0]
             assert r.urdf_joints[jn].get("type") == "continuous"
@@ -313,7 +323,7 @@ def contact_bottoms(r, q):
         if c["kind"] == "point":
             out.append((T.translation[2] - FOOT_RADIUS[r.name], T.translation))
         else:
-            p = gen_fixtures.wheel_contact_point(T.translation, T.rotation, c["axis"], c["radius"])
+            p = gen_fixtures.rolling_contact_point(T.translation, T.rotation, c)
             out.append((p[2], p))
     return out
 
@@ -441,10 +451,11 @@ def test_fixtures_up_to_date_and_valid(name, tmp_path):
                 assert abs(np.dot(p - centre, axis)) < 1e-12
 
 
-def test_fixture_wheel_contact_point_kinematics():
-    """The wheel contact jacobian/jdot_v are those of a point fixed on the wheel: check by finite differences."""
-    r = robot("wheel_legged_humanoid")
-    fx = json.load(open(os.path.join(gen_fixtures.REPO, "tests", "fixtures", "wheel_legged_humanoid.json")))
+@pytest.mark.parametrize("name", ["wheel_legged_humanoid", "point_foot"])
+def test_fixture_rolling_contact_point_kinematics(name):
+    """A wheel's or ball's contact jacobian/jdot_v are those of a point fixed on its body: check by finite differences."""
+    r = robot(name)
+    fx = json.load(open(os.path.join(gen_fixtures.REPO, "tests", "fixtures", f"{name}.json")))
     s = fx["states"][0]
     q, v = np.array(s["q"]), np.array(s["v"])
     c = fx["contacts"][0]

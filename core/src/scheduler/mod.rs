@@ -212,6 +212,8 @@ impl Controller {
             s.contact_target[k] = plan.contacts[k].target.into();
             s.contact_force[k] = self.frame.forces[k].force.into();
             s.contact_position[k] = self.dynamics.contact_points[k].position.into();
+            let swing = &self.frame.swing[k];
+            s.contact_reference[k] = if swing.active { swing.position } else { self.dynamics.contact_points[k].position }.into();
         }
     }
 }

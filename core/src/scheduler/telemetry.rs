@@ -28,11 +28,15 @@ pub struct TelemetrySample {
     pub dcm: [f64; 3],
     pub steps: u64,
     pub step_duration: f64,
-    /// Per contact: planned stance, target, desired force.
+    /// Per contact: planned stance, target (the stance point or the landing
+    /// point), desired force, measured position, and the reference position
+    /// the WBC tracks (the swing trajectory while it swings, else the
+    /// measured position).
     pub stance: Vec<bool>,
     pub contact_target: Vec<[f64; 3]>,
     pub contact_force: Vec<[f64; 3]>,
     pub contact_position: Vec<[f64; 3]>,
+    pub contact_reference: Vec<[f64; 3]>,
 }
 
 impl TelemetrySample {
@@ -46,6 +50,7 @@ impl TelemetrySample {
             contact_target: vec![[0.0; 3]; nc],
             contact_force: vec![[0.0; 3]; nc],
             contact_position: vec![[0.0; 3]; nc],
+            contact_reference: vec![[0.0; 3]; nc],
             ..Default::default()
         }
     }

@@ -59,10 +59,14 @@
 //! w_min = -0.1             # outward step-width deviation from l_p [m]
 //! w_max = 0.3
 //! # l_p = 0.21             # nominal step width [m]; default: feet spacing at standing
-//! foot_radius = 0.032      # landing height above the ground [m]
+//! contact_height = 0.0      # height of the contact point above the ground when it touches [m] (0 for ball, wheel and sole contacts)
 //! ground_height = 0.0
 //! adapt_timing = true      # false: τ fixed at τ_nom
 //! velocity_feedback = 0.0  # k_v [1/s]: integral correction of the walking velocity (0: open loop, as the seed)
+//! max_acceleration = 1.0   # rate limit of the v_x, v_y reference [m/s²]
+//! max_yaw_acceleration = 2.0 # rate limit of the yaw-rate reference [rad/s²]
+//! heading_leash = 0.2      # the heading reference stays within this of the base yaw [rad] ...
+//! heading_leash_per_yaw_rate = 0.4 # ... plus this times |yaw-rate reference| [s]
 //! backend = "active_set"   # or "clarabel" (allocates per solve)
 //! t_margin = 0.001         # ε of τ ≥ e^{ω₀ max(T_min, t+ε)} [s] (capped at dt)
 //! early_touchdown = true
@@ -115,13 +119,20 @@ pub struct DcmPlannerParams {
     pub w_min: f64,
     pub w_max: f64,
     pub l_p: Option<f64>,
-    pub foot_radius: f64,
+    pub contact_height: f64,
     pub ground_height: f64,
     pub weights: Weights,
     pub adapt_timing: bool,
     /// Integral gain k_v [1/s] of the walking-velocity correction (0: the
     /// seed's open-loop nominal step length): see [`velocity_correction`].
     pub velocity_feedback: f64,
+    /// Rate limits of the walking-velocity reference [m/s², rad/s²] (see [`slew`]).
+    pub max_acceleration: f64,
+    pub max_yaw_acceleration: f64,
+    /// Largest difference between the heading reference and the measured base yaw [rad] (see [`leash_heading`]).
+    pub heading_leash: f64,
+    /// Added to the leash per rad/s of yaw-rate reference [s]: a turning base lags its reference.
+    pub heading_leash_per_yaw_rate: f64,
     pub backend: QpBackend,
     pub t_margin: f64,
     pub early_touchdown: bool,
@@ -145,11 +156,15 @@ impl Default for DcmPlannerParams {
             w_min: -0.1,
             w_max: 0.3,
             l_p: None,
-            foot_radius: 0.032,
+            contact_height: 0.0,
             ground_height: 0.0,
             weights: Weights::default(),
             adapt_timing: true,
             velocity_feedback: 0.0,
+            max_acceleration: 1.0,
+            max_yaw_acceleration: 2.0,
+            heading_leash: 0.2,
+            heading_leash_per_yaw_rate: 0.4,
             backend: QpBackend::ActiveSet,
             t_margin: 0.001,
             early_touchdown: true,
@@ -193,8 +208,22 @@ pub struct DcmPlanner {
     early_touchdowns: u64,
     /// Integrated walking-velocity correction (heading frame) [m/s].
     velocity_bias: [f64; 2],
+    /// Rate-limited velocity reference `[v_x, v_y, yaw_rate]` (heading frame).
+    velocity_reference: [f64; 3],
     /// Last QP's inputs (for tests and telemetry).
     pub last_inputs: Option<StepInputs>,
+}
+
+/// The velocity reference moved towards `target` by at most `limit·dt` per
+/// axis (a rate limit: a commanded velocity step becomes a ramp, so the
+/// nominal step and DCM offset change by small amounts per tick).
+pub fn slew(current: [f64; 3], target: [f64; 3], limit: [f64; 3], dt: f64) -> [f64; 3] {
+    let mut out = current;
+    for k in 0..3 {
+        let step = limit[k] * dt;
+        out[k] = if step.is_finite() && step >= 0.0 { current[k] + (target[k] - current[k]).clamp(-step, step) } else { target[k] };
+    }
+    out
 }
 
 /// Largest walking-velocity correction [m/s], per axis.
@@ -213,6 +242,21 @@ pub fn velocity_correction(bias: [f64; 2], command: [f64; 2], measured: [f64; 2]
         out[k] = if b.is_finite() { b.clamp(-MAX_VELOCITY_BIAS, MAX_VELOCITY_BIAS) } else { bias[k] };
     }
     out
+}
+
+/// `heading` moved to within `leash` [rad] of the measured base `yaw` (angles
+/// compared modulo 2π); unchanged when either is not finite.
+pub fn leash_heading(heading: f64, yaw: f64, leash: f64) -> f64 {
+    use std::f64::consts::PI;
+    if !(heading.is_finite() && yaw.is_finite()) {
+        return heading;
+    }
+    let e = (heading - yaw + PI).rem_euclid(2.0 * PI) - PI;
+    if e.abs() > leash {
+        heading - e + e.signum() * leash
+    } else {
+        heading
+    }
 }
 
 fn yaw_of(r: &Matrix3<f64>) -> f64 {
@@ -243,13 +287,15 @@ impl DcmPlanner {
         dynm.update(robot, &robot.standing_q, &DVector::zeros(robot.model.nv));
         let lf = dynm.contact_points[idx[0]].position;
         let rf = dynm.contact_points[idx[1]].position;
-        let ground = 0.5 * (lf.z + rf.z) - p.foot_radius;
+        let ground = 0.5 * (lf.z + rf.z) - p.contact_height;
         let z_c = p.com_height.unwrap_or(dynm.data.com.z - ground);
         let l_p = p.l_p.unwrap_or(((lf - rf).xy()).norm());
         let omega = p.omega.unwrap_or((p.gravity / z_c).sqrt());
-        let checks: [(&str, bool); 8] = [
+        let checks: [(&str, bool); 10] = [
             ("com_height", z_c.is_finite() && z_c > 0.05),
             ("omega", omega.is_finite() && omega > 0.0),
+            ("max_acceleration", p.max_acceleration > 0.0 && p.max_yaw_acceleration > 0.0),
+            ("heading_leash", p.heading_leash > 0.0 && p.heading_leash_per_yaw_rate >= 0.0),
             ("t_min", p.t_min.is_finite() && p.t_min > 0.0),
             ("t_max", p.t_max.is_finite() && p.t_max > p.t_min),
             ("t_nom_max", p.t_nom_max.is_finite() && p.t_nom_max >= p.t_min && p.t_nom_max <= p.t_max),
@@ -262,7 +308,7 @@ impl DcmPlanner {
         ];
         for (key, ok) in checks {
             if !ok {
-                return Err(format!("invalid `{key}` (needs 0 < t_min < t_max, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"));
+                return Err(format!("invalid `{key}` (needs max_acceleration, max_yaw_acceleration, heading_leash > 0, 0 < t_min < t_max, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"));
             }
         }
         let gait = Gait { omega, t_min: p.t_min, t_max: p.t_max, t_nom_max: p.t_nom_max, l_min: p.l_min, l_max: p.l_max, w_min: p.w_min, w_max: p.w_max, l_p };
@@ -291,6 +337,7 @@ impl DcmPlanner {
             qp_failures: 0,
             early_touchdowns: 0,
             velocity_bias: [0.0; 2],
+            velocity_reference: [0.0; 3],
             last_inputs: None,
         })
     }
@@ -360,7 +407,7 @@ impl DcmPlanner {
         let u0 = self.feet[Self::feet_slot(self.stance)];
         let (s, c) = self.heading.sin_cos();
         let u = self.solution.u;
-        Vector3::new(u0.x + c * u[0] - s * u[1], u0.y + s * u[0] + c * u[1], self.params.ground_height + self.params.foot_radius)
+        Vector3::new(u0.x + c * u[0] - s * u[1], u0.y + s * u[0] + c * u[1], self.params.ground_height + self.params.contact_height)
     }
 
     /// Solves this tick's QP, or falls back (counted).
@@ -396,7 +443,7 @@ struct TickParams {
     early_touchdown: bool,
     touchdown_height: f64,
     ground_height: f64,
-    foot_radius: f64,
+    contact_height: f64,
 }
 
 impl Stage for DcmPlanner {
@@ -407,7 +454,7 @@ impl Stage for DcmPlanner {
             early_touchdown: self.params.early_touchdown,
             touchdown_height: self.params.touchdown_height,
             ground_height: self.params.ground_height,
-            foot_radius: self.params.foot_radius,
+            contact_height: self.params.contact_height,
         };
         let (il, ir) = (self.idx[0], self.idx[1]);
         if il >= dynm.contact_points.len() || ir >= dynm.contact_points.len() || frame.plan.contacts.len() < dynm.contact_points.len() {
@@ -438,11 +485,23 @@ impl Stage for DcmPlanner {
         let phase = ctx.operator.phase;
         let cmd = ctx.operator.velocity;
         let sane = |x: f64| if x.is_finite() { x } else { 0.0 };
-        let (v, yaw_rate) = match phase {
-            Phase::Walk => ([sane(cmd[0]), sane(cmd[1])], sane(cmd[2])),
-            _ => ([0.0, 0.0], 0.0),
+        let target = match phase {
+            Phase::Walk => [sane(cmd[0]), sane(cmd[1]), sane(cmd[2])],
+            _ => [0.0; 3],
         };
+        let limits = [self.params.max_acceleration, self.params.max_acceleration, self.params.max_yaw_acceleration];
+        self.velocity_reference = slew(self.velocity_reference, target, limits, dt);
+        let [vx, vy, yaw_rate] = self.velocity_reference;
+        let v = [vx, vy];
         self.heading += yaw_rate * dt;
+        // Heading leash: a point-foot robot turns only as fast as its swing leg
+        // and contact forces can rotate it, so the heading reference (the foot
+        // placement frame and the base yaw target) waits for the base.
+        if let Some(base) = dynm.data.o_m_i.get(1) {
+            let yaw = yaw_of(&base.rotation);
+            let leash = self.params.heading_leash + self.params.heading_leash_per_yaw_rate * yaw_rate.abs();
+            self.heading = leash_heading(self.heading, yaw, leash);
+        }
         self.velocity_bias = match phase {
             Phase::Walk if self.params.velocity_feedback > 0.0 => {
                 let (sn, cs) = self.heading.sin_cos();
@@ -478,7 +537,7 @@ impl Stage for DcmPlanner {
                 let mut touchdown = t + 0.5 * dt >= t_plan;
                 if !touchdown && p.early_touchdown && t > 0.5 * t_plan {
                     let sf = dynm.contact_points[swing_idx].position;
-                    let land_z = p.ground_height + p.foot_radius;
+                    let land_z = p.ground_height + p.contact_height;
                     let vz = dynm
                         .contact_jacobians
                         .get(swing_idx)
@@ -537,6 +596,12 @@ impl Stage for DcmPlanner {
                 plan.step_elapsed = 0.0;
             }
             Mode::Single => {
+                // The stance contact point is the CoP; a rolling ball's moves
+                // with its centre (r·θ over a step), so it is re-read each tick.
+                let st = Self::feet_slot(self.stance);
+                if finite3(&foot[st]) {
+                    self.feet[st] = foot[st];
+                }
                 let t = (time - self.t_touchdown).max(0.0);
                 self.plan_step(v, &xi, xi_ok, t, dt);
                 let t_step = self.step_duration();
