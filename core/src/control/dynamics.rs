@@ -2,7 +2,7 @@
 //! the stages run, so that no stage recomputes them.
 
 use crate::algorithms::{
-    ReferenceFrame, center_of_mass, crba, forward_kinematics, frame_jacobian, generalized_gravity, jacobian_center_of_mass,
+    ReferenceFrame, ccrba, center_of_mass, crba, forward_kinematics, frame_jacobian, generalized_gravity, jacobian_center_of_mass,
     nonlinear_effects,
 };
 use crate::model::Data;
@@ -39,11 +39,13 @@ impl RobotDynamics {
     }
 
     /// Updates everything at (q, v): M (`data.mass_matrix`), h (`data.nle`), g (`data.gravity_torque`),
-    /// CoM, its velocity and Jacobian, contact Jacobians and drifts, and FK
+    /// the centroidal momentum matrix A_G and momentum h_G (`data.centroidal_matrix`,
+    /// `data.centroidal_momentum`), CoM, its velocity and Jacobian, contact Jacobians and drifts, and FK
     /// at (q, v, 0) last so that `data.ov`/`data.oa` hold velocities and drifts.
     pub fn update(&mut self, robot: &Robot, q: &DVector<f64>, v: &DVector<f64>) {
         let model = &robot.model;
         let d = &mut self.data;
+        ccrba(model, d, q, v);
         crba(model, d, q);
         nonlinear_effects(model, d, q, v);
         generalized_gravity(model, d, q);

@@ -7,7 +7,7 @@
 //! ```text
 //!   p̈_c,d = K_p (p_c,d − p_c) + K_d (ṗ_c,d − ṗ_c) + p̈_ff
 //!   ω̇_b,d = K_p,ω log(R_d Rᵀ) + K_d,ω (ω_d − ω)
-//!   b_d   = [ m (p̈_c,d − g_vec) ; I ω̇_b,d ]         (g_vec = model gravity, −9.81 ẑ)
+//!   b_d   = [ m (p̈_c,d − g_vec) ; I ω̇_b,d − K_h (k_G − I ω_d) ]   (g_vec = model gravity, −9.81 ẑ)
 //! ```
 //! then a QP over the weights ρ ≥ 0 of an m-edge friction pyramid per
 //! contact (`u_i = [μ cos(2π(i−1)/m), μ sin(2π(i−1)/m), 1]` in the cone frame
@@ -25,6 +25,10 @@
 //! `mu = 0.6`, `edges = 6`, `cone_frame = "world"` (or `"contact"`),
 //! `com_kp = [50, 50, 50]`, `com_kd = [10, 10, 10]`,
 //! `orientation_kp = [50, 50, 50]`, `orientation_kd = [8, 8, 8]`,
+//! `momentum_kd = [0, 0, 0]` (K_h [1/s]: damping of the centroidal angular momentum k_G,
+//! the angular rows of `h_G = A_G v`; the base's D-term also damps the base's
+//! wobble against the swinging leg, which a point-foot robot cannot stop
+//! without distorting its CoM forces — k_G is the rotation of the whole robot),
 //! `wrench_weights = [1, 1, 1, 1, 1, 1]` (S diagonal), `regularization = 1e-4` (α),
 //! `min_normal_force = 0`, `max_normal_force` (none), `inertia` (none:
 //! composite; else `[ixx, iyy, izz]` in the base frame), `backend = "active_set"`.
@@ -59,6 +63,8 @@ struct BalanceParams {
     orientation_kp: [f64; 3],
     #[serde(default = "d_ori_kd")]
     orientation_kd: [f64; 3],
+    #[serde(default)]
+    momentum_kd: [f64; 3],
     #[serde(default = "d_weights")]
     wrench_weights: [f64; 6],
     #[serde(default = "d_reg")]
@@ -110,6 +116,7 @@ pub struct CentroidalBalance {
     com_kd: Vector3<f64>,
     ori_kp: Vector3<f64>,
     ori_kd: Vector3<f64>,
+    momentum_kd: Vector3<f64>,
     weights: Vector6<f64>,
     alpha: f64,
     f_min: f64,
@@ -148,7 +155,7 @@ impl StagePlugin for CentroidalBalance {
         if p.edges < 3 {
             return Err(params.error(&key("edges"), "a friction pyramid needs at least 3 edges"));
         }
-        for (name, v) in [("com_kp", &p.com_kp[..]), ("com_kd", &p.com_kd[..]), ("orientation_kp", &p.orientation_kp[..]), ("orientation_kd", &p.orientation_kd[..]), ("wrench_weights", &p.wrench_weights[..])] {
+        for (name, v) in [("com_kp", &p.com_kp[..]), ("com_kd", &p.com_kd[..]), ("orientation_kp", &p.orientation_kp[..]), ("orientation_kd", &p.orientation_kd[..]), ("momentum_kd", &p.momentum_kd[..]), ("wrench_weights", &p.wrench_weights[..])] {
             if !nonneg(v) {
                 return Err(params.error(&key(name), "values must be finite and ≥ 0"));
             }
@@ -180,6 +187,7 @@ impl StagePlugin for CentroidalBalance {
             com_kd: p.com_kd.into(),
             ori_kp: p.orientation_kp.into(),
             ori_kd: p.orientation_kd.into(),
+            momentum_kd: p.momentum_kd.into(),
             weights: Vector6::from_row_slice(&p.wrench_weights),
             alpha: p.regularization,
             f_min: p.min_normal_force,
@@ -229,7 +237,10 @@ impl CentroidalBalance {
             None => Self::composite_inertia(ctx),
         };
         let f = (acc - self.gravity) * self.mass;
-        let tau = inertia * wdot;
+        // Centroidal angular momentum damping −K_h (k_G − I ω_d): acts on the
+        // whole robot's rotation, not on the base's swing-leg-driven wobble.
+        let k_g = d.centroidal_momentum.fixed_rows::<3>(3).into_owned();
+        let tau = inertia * wdot - self.momentum_kd.component_mul(&(k_g - inertia * plan.base_angular_velocity));
         Vector6::new(f.x, f.y, f.z, tau.x, tau.y, tau.z)
     }
 

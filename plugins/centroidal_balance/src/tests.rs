@@ -186,3 +186,22 @@ fn timing_point_foot() {
         }
     }
 }
+
+#[test]
+fn momentum_damping_adds_minus_kh_times_centroidal_angular_momentum() {
+    let mut fx = Fixture::point_foot();
+    fx.randomize(3, 0.1, 0.8);
+    let frame = fx.frame();
+    let plain = make("", &fx).wrench_target(&fx.ctx(), &frame);
+    let damped = make("momentum_kd = [1.0, 2.0, 5.0]", &fx).wrench_target(&fx.ctx(), &frame);
+    // ω_d = 0 in the fixture's plan, so the added torque is −K_h k_G with k_G = (A_G v)_angular,
+    // checked against the CCRBA directly.
+    let mut data = stride_core::model::Data::new(&fx.robot.model);
+    stride_core::algorithms::ccrba(&fx.robot.model, &mut data, &fx.q, &fx.v);
+    let k_g = data.centroidal_momentum.fixed_rows::<3>(3).into_owned();
+    assert!(k_g.norm() > 0.1, "the random state moves: {k_g}");
+    let want = -Vector3::new(1.0, 2.0, 5.0).component_mul(&k_g);
+    let got = (damped - plain).fixed_rows::<3>(3).into_owned();
+    assert!((got - want).norm() < 1e-12, "{got} vs {want}");
+    assert_eq!((damped - plain).fixed_rows::<3>(0).norm(), 0.0);
+}

@@ -318,6 +318,7 @@ fn lipm_run(
     seconds: f64,
     op: impl Fn(f64) -> OperatorCommand,
     push_at: Option<(f64, Vector3<f64>)>,
+    follow_yaw: bool,
 ) -> (Vec<(f64, Vector3<f64>)>, f64) {
     let dt = 0.001;
     let w = pl.gait.omega;
@@ -353,6 +354,10 @@ fn lipm_run(
             }
         }
         cop /= ns;
+        // the base turns as planned (a LIPM has no yaw dynamics)
+        if follow_yaw {
+            h.dynamics.data.o_m_i[1].rotation = plan.base_rotation;
+        }
         if plan.steps != last_steps {
             log.push((time, c));
             last_steps = plan.steps;
@@ -375,7 +380,7 @@ fn lipm_step_in_place_is_bounded() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
     let op = |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else { Phase::StepInPlace }, velocity: [0.0; 3] };
-    let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None);
+    let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None, true);
     assert!(log.len() > 15, "steps: {}", log.len());
     let c0 = log[0].1;
     for (t, c) in &log {
@@ -391,7 +396,7 @@ fn lipm_walk_reaches_commanded_velocity() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
     let op = |t: f64| OperatorCommand { phase: if t < 0.3 { Phase::Stand } else { Phase::Walk }, velocity: [0.5, 0.0, 0.0] };
-    let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None);
+    let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None, true);
     let (t0, c0) = log[log.len() / 2];
     let (t1, c1) = log[log.len() - 1];
     let vx = (c1.x - c0.x) / (t1 - t0);
@@ -411,7 +416,7 @@ fn lipm_push_is_recovered_sooner_with_timing_adaptation() {
             p.adapt_timing = adapt;
         });
         let op = |t: f64| OperatorCommand { phase: if t < 0.3 { Phase::Stand } else { Phase::StepInPlace }, velocity: [0.0; 3] };
-        let (log, min_t) = lipm_run(&mut h, &mut pl, 5.0, op, Some((1.52, Vector3::new(0.5, 0.0, 0.0))));
+        let (log, min_t) = lipm_run(&mut h, &mut pl, 5.0, op, Some((1.52, Vector3::new(0.5, 0.0, 0.0))), true);
         let c_end = log.last().unwrap().1;
         let c_push = log.iter().find(|(t, _)| *t > 1.5).unwrap().1;
         eprintln!("adapt={adapt}: min T {min_t:.3}, steps {}, c at push step {:?}, end {:?}", log.len(), c_push.xy(), c_end.xy());
@@ -430,10 +435,52 @@ fn turning_rotates_heading_and_base_reference() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
     let op = |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
-    let (_log, _) = lipm_run(&mut h, &mut pl, 2.2, op, None);
+    let (_log, _) = lipm_run(&mut h, &mut pl, 2.2, op, None, true);
     let yaw = yaw_of(&h.frame.plan.base_rotation);
-    assert!(close(yaw, 0.5 * 2.0, 0.01), "{yaw}");
+    // the yaw-rate reference ramps at max_yaw_acceleration = 2 rad/s² to 0.5 rad/s
+    // (0.25 s), then holds: ψ(2.2) = 0.5·(2.2 − 0.2) − 0.5²/(2·2)
+    assert!(close(yaw, 0.5 * 2.0 - 0.0625, 0.01), "{yaw}");
     assert!(close(h.frame.plan.base_angular_velocity.z, 0.5, 1e-12));
+}
+
+#[test]
+fn heading_waits_for_a_base_that_does_not_turn() {
+    let mut h = Harness::new();
+    let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
+    let op = |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
+    let (_log, _) = lipm_run(&mut h, &mut pl, 2.2, op, None, false);
+    let yaw = yaw_of(&h.frame.plan.base_rotation);
+    // leash = heading_leash + heading_leash_per_yaw_rate·|ψ̇| = 0.2 + 0.4·0.5
+    assert!(close(yaw, 0.4, 1e-9), "{yaw}");
+}
+
+#[test]
+fn slew_ramps_each_axis_at_its_limit() {
+    use crate::slew;
+    let mut v = [0.0; 3];
+    for _ in 0..500 {
+        v = slew(v, [1.0, -0.3, 0.5], [1.0, 1.0, 2.0], 1e-3);
+    }
+    assert!(close(v[0], 0.5, 1e-9) && close(v[1], -0.3, 1e-12) && close(v[2], 0.5, 1e-12), "{v:?}");
+    // an infinite limit (or dt without a limit) jumps to the target; NaN targets are the caller's to filter
+    assert_eq!(slew([0.0; 3], [1.0, 2.0, 3.0], [f64::INFINITY; 3], 1e-3), [1.0, 2.0, 3.0]);
+    assert_eq!(slew([0.0; 3], [1.0, 2.0, 3.0], [1.0; 3], 0.0), [0.0; 3]);
+}
+
+#[test]
+fn leash_compares_angles_modulo_two_pi() {
+    use crate::leash_heading;
+    use std::f64::consts::PI;
+    assert!(close(leash_heading(0.1, 0.0, 0.2), 0.1, 1e-15));
+    assert!(close(leash_heading(0.5, 0.0, 0.2), 0.2, 1e-15));
+    assert!(close(leash_heading(-0.5, 0.0, 0.2), -0.2, 1e-15));
+    // 3.1 and −3.1 are 0.083 apart across ±π: inside the leash, unchanged
+    assert!(close(leash_heading(3.1, -3.1, 0.2), 3.1, 1e-15));
+    // heading π − 0.05 with the base at −π + 0.5 (0.55 rad behind it across ±π): pulled to 0.2 behind the base
+    let h = leash_heading(PI - 0.05, -PI + 0.5, 0.2);
+    assert!(close((h - (-PI + 0.5 - 0.2)).rem_euclid(2.0 * PI), 0.0, 1e-12) || close((h - (-PI + 0.5 - 0.2)).rem_euclid(2.0 * PI), 2.0 * PI, 1e-12), "{h}");
+    assert!(leash_heading(f64::NAN, 0.0, 0.2).is_nan());
+    assert!(close(leash_heading(0.3, f64::NAN, 0.2), 0.3, 0.0));
 }
 
 #[test]

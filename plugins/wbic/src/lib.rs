@@ -18,8 +18,9 @@
 //! them still.
 //!
 //! TOML parameters (defaults): `accel_kp = 100`, `accel_kd = 20` (k_p, k_d,
-//! all nv), `accel_weight = 0.1` (W_q = w I₆), `force_weight = 1.0` (W_f),
-//! `mu = 0.6`, `edges = 6`, `cone_frame = "world"`, `min_normal_force = 0`,
+//! all nv), `accel_weight = 0.1` (W_q = w I₆; or six weights, base linear x, y, z, angular x, y, z), `force_weight = 1.0` (W_f),
+//! `moment_weight = [0, 0, 0]` (weights of the moment of δ_f about the CoM, world x, y, z: keep the
+//! balance stage's centroidal moment, e.g. its yaw moment), `mu = 0.6`, `edges = 6`, `cone_frame = "world"`, `min_normal_force = 0`,
 //! `max_normal_force` (none), `joint_kp = 0`, `joint_kd = 0` (low-level PD on
 //! top, sent with the command), `backend = "active_set"`.
 //!
@@ -48,7 +49,7 @@ struct WbicParams {
     #[serde(default = "d_kd")]
     accel_kd: f64,
     #[serde(default = "d_wq")]
-    accel_weight: f64,
+    accel_weight: BaseWeights,
     #[serde(default = "d_wf")]
     force_weight: f64,
     #[serde(default = "d_mu")]
@@ -77,6 +78,29 @@ struct WbicParams {
     contact_weight: f64,
     #[serde(default = "d_kc")]
     contact_kd: f64,
+    #[serde(default)]
+    moment_weight: [f64; 3],
+}
+
+/// Weights of the 6 floating-base acceleration relaxations (base frame:
+/// linear x, y, z, angular x, y, z): one number for all, or one per axis.
+/// A large yaw weight makes the QP realise the commanded base yaw
+/// acceleration through the contact forces (the only yaw actuator of a
+/// point-foot robot without hip yaw) instead of relaxing it.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+enum BaseWeights {
+    All(f64),
+    PerAxis([f64; 6]),
+}
+
+impl BaseWeights {
+    fn axis(&self, i: usize) -> f64 {
+        match self {
+            BaseWeights::All(w) => *w,
+            BaseWeights::PerAxis(w) => w[i],
+        }
+    }
 }
 
 /// Which accelerations the QP may relax.
@@ -104,8 +128,8 @@ fn d_kp() -> f64 {
 fn d_kd() -> f64 {
     20.0
 }
-fn d_wq() -> f64 {
-    0.1
+fn d_wq() -> BaseWeights {
+    BaseWeights::All(0.1)
 }
 fn d_wf() -> f64 {
     1.0
@@ -151,6 +175,9 @@ pub struct Wbic {
     contact_kd: f64,
     /// Per contact: r_c = J_c q̈_cmd + J̇_c v + k_c J_c v (3).
     rc: Vec<Vector3<f64>>,
+    /// Weights of the moment of δ_f about the CoM (world x, y, z) and its row scratch.
+    moment_weight: Vector3<f64>,
+    moment_row: DVector<f64>,
     qp_failures: u64,
     torque_clamps: u64,
     fallbacks: u64,
@@ -168,7 +195,10 @@ impl StagePlugin for Wbic {
                 return Err(params.error(&key(name), "must be finite and ≥ 0"));
             }
         }
-        for (name, v) in [("accel_weight", p.accel_weight), ("force_weight", p.force_weight), ("mu", p.mu)] {
+        if !(0..6).all(|i| p.accel_weight.axis(i) > 0.0 && p.accel_weight.axis(i).is_finite()) {
+            return Err(params.error(&key("accel_weight"), "must be finite and > 0 (one number, or six: base linear x, y, z, angular x, y, z)"));
+        }
+        for (name, v) in [("force_weight", p.force_weight), ("mu", p.mu)] {
             if !(v > 0.0 && v.is_finite()) {
                 return Err(params.error(&key(name), "must be finite and > 0"));
             }
@@ -196,6 +226,9 @@ impl StagePlugin for Wbic {
                 return Err(params.error(&key(name), "must be finite and > 0"));
             }
         }
+        if !p.moment_weight.iter().all(|w| *w >= 0.0 && w.is_finite()) {
+            return Err(params.error(&key("moment_weight"), "must be finite and ≥ 0 (world x, y, z)"));
+        }
         if !(p.contact_kd >= 0.0 && p.contact_kd.is_finite()) {
             return Err(params.error(&key("contact_kd"), "must be finite and ≥ 0"));
         }
@@ -211,7 +244,7 @@ impl StagePlugin for Wbic {
         let mut w_diag = DVector::zeros(n);
         for i in 0..n {
             w_diag[i] = if i < 6 {
-                p.accel_weight
+                p.accel_weight.axis(i)
             } else if i < nrel {
                 p.joint_accel_weight
             } else {
@@ -247,6 +280,8 @@ impl StagePlugin for Wbic {
             w_contact: p.contact_weight,
             contact_kd: p.contact_kd,
             rc: vec![Vector3::zeros(); nc],
+            moment_weight: p.moment_weight.into(),
+            moment_row: DVector::zeros(3 * nc),
             qp_failures: 0,
             torque_clamps: 0,
             fallbacks: 0,
@@ -301,8 +336,8 @@ impl Wbic {
                 self.qp.a_eq[(r, c)] = m[(r, c)];
             }
         }
-        if self.relax == Relax::Full {
-            // Soft contact acceleration: w_c ‖J_c δ + r_c‖², r_c = J_c q̈_cmd + J̇_c v + k_c J_c v.
+        let moments = self.moment_weight.iter().any(|w| *w > 0.0);
+        if self.relax == Relax::Full || moments {
             let n = self.qp.p.nrows();
             for i in 0..n {
                 for j in 0..n {
@@ -310,6 +345,31 @@ impl Wbic {
                 }
                 self.qp.q[i] = 0.0;
             }
+        }
+        if moments {
+            // ½ Σ_a w_a (e_a · Σ_k (p_k − c) × δf_k)²: keeps the balance stage's moment about
+            // the CoM; row a over δf_k is e_a × (p_k − c).
+            let c = dy.data.com;
+            for a in 0..3 {
+                let w = self.moment_weight[a];
+                if w == 0.0 {
+                    continue;
+                }
+                let e = Vector3::ith(a, 1.0);
+                for (k, cp) in dy.contact_points.iter().enumerate() {
+                    let g = if self.stance[k] { e.cross(&(cp.position - c)) } else { Vector3::zeros() };
+                    self.moment_row.fixed_rows_mut::<3>(3 * k).copy_from(&g);
+                }
+                let m = self.moment_row.len();
+                for i in 0..m {
+                    for j in 0..m {
+                        self.qp.p[(nrel + i, nrel + j)] += w * self.moment_row[i] * self.moment_row[j];
+                    }
+                }
+            }
+        }
+        if self.relax == Relax::Full {
+            // Soft contact acceleration: w_c ‖J_c δ + r_c‖², r_c = J_c q̈_cmd + J̇_c v + k_c J_c v.
             for (k, jac) in dy.contact_jacobians.iter().enumerate() {
                 if !self.stance[k] {
                     continue;

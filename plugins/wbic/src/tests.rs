@@ -240,3 +240,32 @@ fn full_relaxation_keeps_contacts_consistent() {
     assert!(worst < 0.05, "contact acceleration {worst} m/s² (floating-base relaxation: {worst_fb})");
     assert!(worst_fb > 10.0 * worst, "floating base {worst_fb} vs full {worst}");
 }
+
+#[test]
+fn moment_weight_keeps_the_balance_moment_about_the_com() {
+    // In single support the 6 floating-base rows leave δf free to change the yaw moment
+    // about the CoM; a large yaw moment weight keeps the moment of f_qp.
+    let mut fx = Fixture::point_foot();
+    let mut rng = SplitMix64::new(9);
+    let mut free = make("accel_weight = 1.0", &fx);
+    let mut held = make("accel_weight = 1.0\nmoment_weight = [0.0, 0.0, 1.0e6]", &fx);
+    let yaw_moment = |fx: &Fixture, f: &[Vector3<f64>], stance: &[bool]| -> f64 {
+        let c = fx.dynamics.data.com;
+        (0..2).filter(|&k| stance[k]).map(|k| (fx.dynamics.contact_points[k].position - c).cross(&f[k]).z).sum()
+    };
+    let (mut worst_free, mut worst_held) = (0.0f64, 0.0f64);
+    for trial in 0..30 {
+        fx.randomize(100 + trial, 0.1, 0.3);
+        let frame0 = random_frame(&fx, &mut rng, true, 0.5);
+        let want = yaw_moment(&fx, &frame0.forces.iter().map(|f| f.force).collect::<Vec<_>>(), &[true, false]);
+        let mut frame = frame0.clone();
+        free.process(&fx.ctx(), &mut frame).unwrap();
+        worst_free = worst_free.max((yaw_moment(&fx, free.forces(), free.stance()) - want).abs());
+        let mut frame = frame0.clone();
+        held.process(&fx.ctx(), &mut frame).unwrap();
+        worst_held = worst_held.max((yaw_moment(&fx, held.forces(), held.stance()) - want).abs());
+        check_dynamics(&fx, &held, &frame, 1e-5);
+    }
+    assert!(worst_free > 0.05, "without the weight the QP changes the yaw moment ({worst_free} N·m)");
+    assert!(worst_held < 1e-3 * worst_free.max(1.0), "held {worst_held} N·m, free {worst_free} N·m");
+}
