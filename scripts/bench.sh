@@ -3,7 +3,7 @@
 # is shared and noisy). Writes bench-out/*.md and prints them.
 #
 #   scripts/bench.sh            # everything
-#   scripts/bench.sh dynamics   # one of: dynamics qp roundtrip loop tick
+#   scripts/bench.sh dynamics   # one of: dynamics qp roundtrip loop tick push
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup-python.sh
@@ -40,4 +40,8 @@ t = s["tick_us"]
 print(f"| whole tick | | {t['p50']:.1f} | {t['p99']:.1f} | {t['max']:.1f} |")
 PY
   done
+fi
+if [ "$what" = all ] || [ "$what" = push ]; then
+  echo "== push recovery: largest recovered impulse, timing adaptation on and off (stride bench push)"
+  target/release/stride bench push configs/point_foot_walk.toml --out bench-out/push
 fi

@@ -121,6 +121,12 @@ enum BenchCommand {
         /// Seconds the robot must stay up after the push.
         #[arg(long, default_value_t = 3.0)]
         settle: f64,
+        /// Override a config value in every trial (TOML syntax), as `stride run --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        overrides: Vec<String>,
+        /// Rows bisected in parallel (default: the number of CPUs).
+        #[arg(long)]
+        jobs: Option<usize>,
     },
 }
 
@@ -139,8 +145,9 @@ fn main() -> ExitCode {
         Command::Robot(cmd) => commands::robot::run(cmd),
         Command::Check { configs, overrides } => commands::check::run(&configs, &overrides),
         Command::Plugins { paths } => commands::plugins::run(&paths),
-        Command::Bench(BenchCommand::Push { config, out, at, offsets, push_duration, max_force, iterations, settle }) => {
-            commands::bench::push(commands::bench::PushBenchOptions { config, out, at_s: at, offsets, duration_s: push_duration, max_force, iterations, settle_s: settle })
+        Command::Bench(BenchCommand::Push { config, out, at, offsets, push_duration, max_force, iterations, settle, overrides, jobs }) => {
+            let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+            commands::bench::push(commands::bench::PushBenchOptions { config, out, at_s: at, offsets, duration_s: push_duration, max_force, iterations, settle_s: settle, overrides, jobs })
         }
         Command::Monitor { robot, connect, key_prefix, once, window, timeout } => commands::monitor::monitor(commands::monitor::MonitorOptions {
             robot,

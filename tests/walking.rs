@@ -1,7 +1,8 @@
 //! The seed scenario in MuJoCo, for real (bridge and controller as separate
 //! processes over zenoh, lockstep): the point-foot biped stands, steps in
-//! place and walks at 1.0 m/s for 20 s; it follows a velocity change, walks
-//! sideways and turns; it recovers from a push.
+//! place and walks at 1.0 m/s for 20 s; it tracks velocity commands over the
+//! issue's range (forward −0.5 … 1.2 m/s, sideways ±0.3 m/s, turning
+//! ±0.5 rad/s, speeding up and slowing down); it recovers from a push.
 
 mod common;
 
@@ -67,29 +68,65 @@ fn heading_velocity(dir: &std::path::Path, t0: f64, t1: f64) -> (f64, [f64; 2]) 
     (rate, v)
 }
 
-#[test]
-fn velocity_change_sideways_walking_and_turning_are_tracked() {
-    // Speeding up from 0.5 to 1.0 m/s at 8 s.
-    let dir = run_dir("walk_change");
-    let out = stride_run(CONFIG, &dir, "change", &["--set", "scenario.walk.velocity=[0.5, 0.0, 0.0]", "--set", "scenario.walk.changes=[{ at_s = 8.0, velocity = [1.0, 0.0, 0.0] }]"]);
-    assert!(out.status.success(), "run failed: {}", String::from_utf8_lossy(&out.stderr));
-    let (_, before) = heading_velocity(&dir, 4.0, 8.0);
-    let (_, after) = heading_velocity(&dir, 10.0, 20.0);
-    assert!((before[0] - 0.5).abs() <= 0.1, "before the change: {before:?}");
-    assert!((after[0] - 1.0).abs() <= 0.1, "after the change: {after:?}");
+/// One velocity-command case: `--set` values, the window it is measured over, and what it must track.
+struct Case {
+    name: &'static str,
+    sets: &'static [&'static str],
+    /// Heading-frame targets over [10, 20] s: forward, sideways [m/s], yaw rate [rad/s].
+    want: [f64; 3],
+    /// Optional earlier window and its forward target (before a change).
+    before: Option<(f64, f64, f64)>,
+    tol: [f64; 3],
+}
 
-    // Sideways at 0.3 m/s.
-    let dir = run_dir("walk_sideways");
-    let out = stride_run(CONFIG, &dir, "sideways", &["--set", "scenario.walk.velocity=[0.0, 0.3, 0.0]"]);
-    assert!(out.status.success(), "run failed: {}", String::from_utf8_lossy(&out.stderr));
-    let (_, v) = heading_velocity(&dir, 10.0, 20.0);
-    assert!((v[1] - 0.3).abs() <= 0.05 && v[0].abs() <= 0.1, "sideways: {v:?}");
+/// Tolerances: ±0.1 m/s forward (the issue's), ±0.05 m/s sideways, ±0.05 rad/s yaw rate.
+const TOL: [f64; 3] = [0.1, 0.05, 0.05];
+/// While turning, the planner's heading (the frame of the command and of the foot
+/// placement) leads the base yaw by up to its leash (0.2 + 0.4·0.5 = 0.4 rad, about
+/// 0.15 rad in steady turning), so measured in the base's yaw frame ~0.08 m/s of the
+/// 0.5 m/s shows up as sideways velocity: ±0.1 m/s sideways there.
+const TOL_TURN: [f64; 3] = [0.1, 0.1, 0.05];
 
-    // Turning at 0.5 rad/s while walking at 0.5 m/s.
-    let dir = run_dir("walk_turn");
-    let out = stride_run(CONFIG, &dir, "turn", &["--set", "scenario.walk.velocity=[0.5, 0.0, 0.5]"]);
-    assert!(out.status.success(), "run failed: {}", String::from_utf8_lossy(&out.stderr));
+fn check_case(c: &Case) {
+    let dir = run_dir(&format!("walk_{}", c.name));
+    let mut args = Vec::new();
+    for s in c.sets {
+        args.extend(["--set", s]);
+    }
+    let out = stride_run(CONFIG, &dir, c.name, &args);
+    assert!(out.status.success(), "{}: run failed: {}\n{}", c.name, String::from_utf8_lossy(&out.stderr), summary(&dir));
     let (rate, v) = heading_velocity(&dir, 10.0, 20.0);
-    assert!((rate - 0.5).abs() <= 0.05, "yaw rate {rate}");
-    assert!((v[0] - 0.5).abs() <= 0.1, "forward speed while turning: {v:?}");
+    let got = [v[0], v[1], rate];
+    eprintln!("{}: forward {:.3} m/s, sideways {:.3} m/s, yaw rate {:.3} rad/s (want {:?})", c.name, got[0], got[1], got[2], c.want);
+    for k in 0..3 {
+        assert!((got[k] - c.want[k]).abs() <= c.tol[k], "{}: [forward, sideways, yaw rate] = {got:?}, want {:?} ± {:?}", c.name, c.want, c.tol);
+    }
+    if let Some((t0, t1, vx)) = c.before {
+        let (_, v) = heading_velocity(&dir, t0, t1);
+        assert!((v[0] - vx).abs() <= c.tol[0], "{}: forward {} over [{t0}, {t1}] s, want {vx}", c.name, v[0]);
+    }
+}
+
+#[test]
+fn velocity_changes_are_tracked() {
+    check_case(&Case { name: "speed_up", sets: &["scenario.walk.velocity=[0.5, 0.0, 0.0]", "scenario.walk.changes=[{ at_s = 8.0, velocity = [1.0, 0.0, 0.0] }]"], want: [1.0, 0.0, 0.0], before: Some((4.0, 8.0, 0.5)), tol: TOL });
+    check_case(&Case { name: "slow_down", sets: &["scenario.walk.changes=[{ at_s = 8.0, velocity = [0.5, 0.0, 0.0] }]"], want: [0.5, 0.0, 0.0], before: Some((4.0, 8.0, 1.0)), tol: TOL });
+}
+
+#[test]
+fn forward_range_is_tracked() {
+    check_case(&Case { name: "backwards", sets: &["scenario.walk.velocity=[-0.5, 0.0, 0.0]"], want: [-0.5, 0.0, 0.0], before: None, tol: TOL });
+    check_case(&Case { name: "fast", sets: &["scenario.walk.velocity=[1.2, 0.0, 0.0]"], want: [1.2, 0.0, 0.0], before: None, tol: TOL });
+}
+
+#[test]
+fn sideways_walking_is_tracked() {
+    check_case(&Case { name: "left", sets: &["scenario.walk.velocity=[0.0, 0.3, 0.0]"], want: [0.0, 0.3, 0.0], before: None, tol: TOL });
+    check_case(&Case { name: "right", sets: &["scenario.walk.velocity=[0.0, -0.3, 0.0]"], want: [0.0, -0.3, 0.0], before: None, tol: TOL });
+}
+
+#[test]
+fn turning_is_tracked() {
+    check_case(&Case { name: "turn_left", sets: &["scenario.walk.velocity=[0.5, 0.0, 0.5]"], want: [0.5, 0.0, 0.5], before: None, tol: TOL_TURN });
+    check_case(&Case { name: "turn_right", sets: &["scenario.walk.velocity=[0.5, 0.0, -0.5]"], want: [0.5, 0.0, -0.5], before: None, tol: TOL_TURN });
 }

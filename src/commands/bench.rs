@@ -23,6 +23,10 @@ pub struct PushBenchOptions {
     pub iterations: usize,
     /// How long after the push the robot must stay up [s].
     pub settle_s: f64,
+    /// `--set KEY=VALUE` overrides passed to every trial.
+    pub overrides: Vec<String>,
+    /// Rows (direction × phase × adapt_timing) bisected at once.
+    pub jobs: usize,
 }
 
 #[derive(Serialize)]
@@ -57,6 +61,7 @@ fn recovers(o: &PushBenchOptions, planner: usize, adapt: bool, force: [f64; 3], 
         .arg(&o.config)
         .args(["--duration", &format!("{}", at + o.duration_s + o.settle_s)])
         .args(["--set", &push])
+        .args(o.overrides.iter().flat_map(|kv| ["--set", kv.as_str()]))
         .args(["--set", &format!("stages[{planner}].params.adapt_timing={adapt}")])
         .args(["--set", &format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"), "--set", &format!("bridge.id=\"push-bench-{port}\"")])
         .stdout(std::process::Stdio::null())
@@ -70,39 +75,62 @@ fn recovers(o: &PushBenchOptions, planner: usize, adapt: bool, force: [f64; 3], 
     }
 }
 
+/// Bisection of one row: the largest force (of `o.max_force`) recovered from, whether the
+/// largest was, and the number of trials. Trial folders are `<out>/<tag>-NN`, removed after use.
+fn bisect(o: &PushBenchOptions, planner: usize, adapt: bool, unit: [f64; 3], at: f64, tag: &str) -> Result<(f64, bool, usize), Failure> {
+    let mut trials = 0;
+    let mut run = |f: f64| {
+        trials += 1;
+        let dir = o.out.join(format!("{tag}-{trials:02}"));
+        let ok = recovers(o, planner, adapt, unit.map(|u| u * f), at, &dir);
+        let _ = std::fs::remove_dir_all(&dir);
+        ok
+    };
+    let (mut lo, mut hi) = (0.0, o.max_force);
+    let at_limit = run(hi)?;
+    if at_limit {
+        lo = hi;
+    } else {
+        for _ in 0..o.iterations {
+            let mid = 0.5 * (lo + hi);
+            if run(mid)? { lo = mid } else { hi = mid }
+        }
+    }
+    Ok((lo, at_limit, trials))
+}
+
 pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     let planner = planner_index(&o.config)?;
     std::fs::create_dir_all(&o.out).map_err(|e| Failure::Failed(e.to_string()))?;
-    let mut rows = Vec::new();
-    let mut trial = 0;
+    let mut jobs = Vec::new();
     for (direction, unit) in [("sagittal", [1.0, 0.0, 0.0]), ("lateral", [0.0, 1.0, 0.0])] {
         for &offset in &o.offsets {
             for adapt in [true, false] {
-                let at = o.at_s + offset;
-                let (mut lo, mut hi) = (0.0, o.max_force);
-                let mut trials = 0;
-                let mut run = |f: f64, trial: &mut usize| {
-                    *trial += 1;
-                    trials += 1;
-                    let dir = o.out.join(format!("trial-{trial:03}"));
-                    let ok = recovers(&o, planner, adapt, unit.map(|u| u * f), at, &dir);
-                    let _ = std::fs::remove_dir_all(&dir);
-                    ok
-                };
-                let at_limit = run(hi, &mut trial)?;
-                if at_limit {
-                    lo = hi;
-                } else {
-                    for _ in 0..o.iterations {
-                        let mid = 0.5 * (lo + hi);
-                        if run(mid, &mut trial)? { lo = mid } else { hi = mid }
-                    }
-                }
-                let row = Row { direction, adapt_timing: adapt, push_at_s: at, max_impulse_ns: lo * o.duration_s, at_limit, trials };
-                eprintln!("{direction:>8} at {at:.2} s, adapt_timing {adapt:>5}: {:.1} N·s{}", row.max_impulse_ns, if at_limit { " (limit)" } else { "" });
-                rows.push(row);
+                jobs.push((direction, unit, o.at_s + offset, adapt));
             }
         }
+    }
+    // Rows are independent: `o.jobs` workers take them in order (each trial is a lockstep
+    // run, so the results do not depend on how many run at once).
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: Vec<std::sync::Mutex<Option<Result<Row, Failure>>>> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..o.jobs.max(1).min(jobs.len()) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                let Some(&(direction, unit, at, adapt)) = jobs.get(i) else { break };
+                let row = bisect(&o, planner, adapt, unit, at, &format!("row{i:02}")).map(|(lo, at_limit, trials)| {
+                    let row = Row { direction, adapt_timing: adapt, push_at_s: at, max_impulse_ns: lo * o.duration_s, at_limit, trials };
+                    eprintln!("{direction:>8} at {at:.2} s, adapt_timing {adapt:>5}: {:.1} N·s{}", row.max_impulse_ns, if at_limit { " (limit)" } else { "" });
+                    row
+                });
+                *results[i].lock().expect("no panics hold this lock") = Some(row);
+            });
+        }
+    });
+    let mut rows = Vec::new();
+    for r in results {
+        rows.push(r.into_inner().expect("no panics hold this lock").expect("every row ran")?);
     }
     let mut table = String::from("| direction | push at [s] | adapt_timing | max recovered impulse [N·s] | trials |\n|---|---|---|---|---|\n");
     for r in &rows {

@@ -35,7 +35,13 @@
 //! Touchdown: at the adapted time (`t + dt/2 ≥ T`), or early (`early_touchdown`) after half the
 //! planned swing when the swing foot is within `touchdown_height` of its landing height while
 //! moving down, or the state reports that contact active. The new stance foot is latched where the
-//! foot actually is.
+//! foot actually is, and re-read every tick while it stands: it is the CoP u₀ of the LIPM, and a
+//! rolling ball's contact point moves with the ball (r·θ over a step).
+//!
+//! Velocity reference: the command is rate-limited (`max_acceleration`, `max_yaw_acceleration`,
+//! see [`slew`]); the heading ψ integrates the limited yaw rate and is kept within a leash of the
+//! measured base yaw ([`leash_heading`]): a point-foot robot without hip yaw rotates only through
+//! its swing leg and contact forces, so the foot-placement frame waits for the base.
 //!
 //! ## CoM reference (what the balance stage tracks)
 //! Stand: `(midpoint_xy, z_ground + z_c)`, zero velocity/acceleration. Stepping: the point foot
