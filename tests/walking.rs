@@ -130,3 +130,44 @@ fn turning_is_tracked() {
     check_case(&Case { name: "turn_left", sets: &["scenario.walk.velocity=[0.5, 0.0, 0.5]"], want: [0.5, 0.0, 0.5], before: None, tol: TOL_TURN });
     check_case(&Case { name: "turn_right", sets: &["scenario.walk.velocity=[0.5, 0.0, -0.5]"], want: [0.5, 0.0, -0.5], before: None, tol: TOL_TURN });
 }
+
+/// The live path: the robot walks in place (commanded velocity 0) until
+/// `stride cmd-vel` sends 0.5 m/s over zenoh from another process; it then
+/// walks at the commanded speed while the command is fresh, and keeps its
+/// balance when the command goes stale (back to 0). Lockstep runs faster
+/// than real time, so the window is read from the log's `cmd_vx` column.
+#[test]
+fn a_live_cmd_vel_over_zenoh_is_walked_on() {
+    use std::time::{Duration, Instant};
+    let dir = run_dir("walk_live_cmd_vel");
+    let port = free_port();
+    let id = format!("live-{port}");
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let mut run = stride()
+        .args(["run", CONFIG, "--quiet", "--duration", "40", "--out"])
+        .arg(&dir)
+        .args(["--set", &format!("transport.listen=[\"{endpoint}\"]"), "--set", &format!("bridge.id=\"{id}\""), "--set", "scenario.walk.velocity=[0.0, 0.0, 0.0]"])
+        .spawn()
+        .unwrap();
+    // Wait until the robot is walking (in place): > 3 s of simulated time logged.
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while std::fs::metadata(dir.join("telemetry.csv")).map(|m| m.len()).unwrap_or(0) < 3 * 1000 * 700 {
+        assert!(Instant::now() < deadline, "the run never got going");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let sent = stride().args(["cmd-vel", "0.5", "0.0", "0.0", "--for", "8.0", "--robot", &id, "--connect", &endpoint]).status().unwrap();
+    assert!(sent.success());
+    let status = run.wait().unwrap();
+    let s = summary(&dir);
+    assert!(status.success(), "run failed: {status}\n{s}");
+    let (header, rows) = read_csv(&dir.join("telemetry.csv"));
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    let live: Vec<f64> = rows.iter().filter(|r| r[col("cmd_vx")] == 0.5).map(|r| r[0]).collect();
+    let (t0, t1) = (live[0], *live.last().unwrap());
+    eprintln!("cmd_vel 0.5 m/s live from {t0:.2} s to {t1:.2} s (simulated)");
+    assert!(t1 - t0 > 6.0, "the command was live for only {:.2} s", t1 - t0);
+    let (_, v) = heading_velocity(&dir, t1 - 3.0, t1);
+    assert!((v[0] - 0.5).abs() <= 0.1 && v[1].abs() <= 0.1, "walking on the live command: {v:?}");
+    let (_, before) = heading_velocity(&dir, 2.0, t0);
+    assert!(before[0].abs() <= 0.1, "before the command: {before:?}");
+}

@@ -146,11 +146,23 @@ impl Contact {
         p
     }
 
-    /// Classical acceleration drift `J̇ v` of the body point in contact (world
-    /// axes). Needs `forward_kinematics(q, v, 0)`.
+    /// Acceleration drift `J̇ v` of the contact (world axes), the q̈-free part
+    /// of `d/dt (J(q) v)`. For a point or wheel contact: the classical
+    /// acceleration of the body point in contact. For a ball the contact point
+    /// `p = c − r n` is not a fixed point of the body (it moves over the
+    /// sphere as it rolls), so `d/dt (J v)` is the drift of `p̈ = c̈`: the
+    /// material point's classical acceleration plus `ω × (ω × r n)` (which
+    /// cancels its centripetal term) — a ball rolling on the ground keeps its
+    /// centre at height r, it does not accelerate into the ground.
+    /// Needs `forward_kinematics(q, v, 0)`.
     pub fn jdot_v(&self, model: &Model, data: &Data) -> Motion {
         let p = self.point(model, data);
-        point_classical_acceleration(data, p.joint, &p.position, &p.rotation, ReferenceFrame::LocalWorldAligned)
+        let mut a = point_classical_acceleration(data, p.joint, &p.position, &p.rotation, ReferenceFrame::LocalWorldAligned);
+        if let ContactGeometry::Ball { radius } = self.geometry {
+            let w = data.ov[p.joint].angular;
+            a.linear += w.cross(&w.cross(&(Vector3::z() * radius)));
+        }
+        a
     }
 }
 

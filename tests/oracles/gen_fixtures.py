@@ -178,7 +178,13 @@ def generate(name):
         pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
         for c in contacts:
             acc = pin.getFrameClassicalAcceleration(model, data, c["_fid"], LWA)
-            cs[c["name"]]["jdot_v"] = L(np.concatenate([acc.linear, acc.angular]))
+            lin = acc.linear.copy()
+            if c["kind"] == "ball":
+                # p = centre - r n moves over the sphere: d/dt(J v) adds w x (w x r n) to the
+                # material point's classical acceleration (p'' = centre'').
+                w = pin.getFrameVelocity(model, data, c["_fid"], LWA).angular
+                lin += np.cross(w, np.cross(w, np.array([0.0, 0.0, c["radius"]])))
+            cs[c["name"]]["jdot_v"] = L(np.concatenate([lin, acc.angular]))
         # MuJoCo's mass matrix, in pinocchio's velocity convention
         mjd.qpos[:] = conv.q_to_mj(q)
         mjd.qvel[:] = conv.v_to_mj(q, v)

@@ -466,17 +466,35 @@ def test_fixture_rolling_contact_point_kinematics(name):
     p_local = oMw.rotation.T @ (np.array(cs["position"]) - oMw.translation)
 
     def point(t):
+        """The material point of the body at the contact at t = 0."""
         qt = pin.integrate(r.model, q, v * t)
         pin.framesForwardKinematics(r.model, r.data, qt)
         T = r.data.oMf[wfid]
         return T.rotation @ p_local + T.translation
 
+    def contact_velocity(t):
+        """J(q(t)) v: the velocity of the material point at the contact at t (for a ball the
+        lowest point of the sphere, which moves over the sphere as it rolls)."""
+        qt = pin.integrate(r.model, q, v * t)
+        pin.forwardKinematics(r.model, r.data, qt, v)
+        pin.updateFramePlacements(r.model, r.data)
+        T = r.data.oMf[wfid]
+        vf = pin.getFrameVelocity(r.model, r.data, wfid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        p = gen_fixtures.rolling_contact_point(T.translation, T.rotation, c)
+        return vf.linear + np.cross(vf.angular, p - T.translation)
+
     eps = 1e-6
     vel = (point(eps) - point(-eps)) / (2 * eps)
     np.testing.assert_allclose(np.array(cs["jacobian"])[0:3] @ v, vel, atol=1e-7)
     eps = 1e-4
-    acc = (point(eps) - 2 * point(0.0) + point(-eps)) / eps ** 2
-    # with a = 0 along this path v is constant in the Lie-group sense, so this is the classical acceleration
+    # with a = 0 along this path v is constant in the Lie-group sense: a wheel's drift is the
+    # classical acceleration of its material point; a ball's is d/dt (J(q) v), since the lowest
+    # point moves over the sphere
+    if c["kind"] == "ball":
+        eps = 1e-6
+        acc = (contact_velocity(eps) - contact_velocity(-eps)) / (2 * eps)
+    else:
+        acc = (point(eps) - 2 * point(0.0) + point(-eps)) / eps ** 2
     np.testing.assert_allclose(np.array(cs["jdot_v"])[0:3], acc, atol=1e-5)
 
 
