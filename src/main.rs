@@ -104,7 +104,7 @@ enum BenchCommand {
         #[arg(long, default_value = "bench-out/push")]
         out: std::path::PathBuf,
         /// First push time [s] (walking must be steady by then).
-        #[arg(long, default_value_t = 4.0)]
+        #[arg(long, default_value_t = 6.0)]
         at: f64,
         /// Phase offsets added to --at [s], comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "0.0,0.09,0.18")]
@@ -112,12 +112,12 @@ enum BenchCommand {
         /// Push duration [s].
         #[arg(long, default_value_t = 0.1)]
         push_duration: f64,
+        /// Force increment [N] (× push duration = impulse resolution).
+        #[arg(long, default_value_t = 10.0)]
+        force_step: f64,
         /// Largest force tried [N].
-        #[arg(long, default_value_t = 600.0)]
+        #[arg(long, default_value_t = 300.0)]
         max_force: f64,
-        /// Bisection steps.
-        #[arg(long, default_value_t = 5)]
-        iterations: usize,
         /// Seconds the robot must stay up after the push.
         #[arg(long, default_value_t = 3.0)]
         settle: f64,
@@ -145,9 +145,9 @@ fn main() -> ExitCode {
         Command::Robot(cmd) => commands::robot::run(cmd),
         Command::Check { configs, overrides } => commands::check::run(&configs, &overrides),
         Command::Plugins { paths } => commands::plugins::run(&paths),
-        Command::Bench(BenchCommand::Push { config, out, at, offsets, push_duration, max_force, iterations, settle, overrides, jobs }) => {
+        Command::Bench(BenchCommand::Push { config, out, at, offsets, push_duration, force_step, max_force, settle, overrides, jobs }) => {
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-            commands::bench::push(commands::bench::PushBenchOptions { config, out, at_s: at, offsets, duration_s: push_duration, max_force, iterations, settle_s: settle, overrides, jobs })
+            commands::bench::push(commands::bench::PushBenchOptions { config, out, at_s: at, offsets, duration_s: push_duration, force_step, max_force, settle_s: settle, overrides, jobs })
         }
         Command::Monitor { robot, connect, key_prefix, once, window, timeout } => commands::monitor::monitor(commands::monitor::MonitorOptions {
             robot,

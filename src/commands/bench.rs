@@ -1,8 +1,8 @@
 //! `stride bench push CONFIG`: the largest push the walking controller
 //! recovers from, with step-timing adaptation on and off, sagittal and
 //! lateral, at several phases of the gait. Each trial is a real `stride run`
-//! (bridge and controller as separate processes, lockstep); the impulse is
-//! found by bisection on the force of a push of fixed duration.
+//! (bridge and controller as separate processes, lockstep); the force of a
+//! push of fixed duration is raised in steps until the first fall.
 
 use crate::Failure;
 use serde::Serialize;
@@ -18,9 +18,9 @@ pub struct PushBenchOptions {
     /// Phases: offsets added to `at_s` [s] (spread over a step).
     pub offsets: Vec<f64>,
     pub duration_s: f64,
-    /// Largest force tried [N] and bisection steps.
+    /// Force increment and largest force tried [N].
+    pub force_step: f64,
     pub max_force: f64,
-    pub iterations: usize,
     /// How long after the push the robot must stay up [s].
     pub settle_s: f64,
     /// `--set KEY=VALUE` overrides passed to every trial.
@@ -34,9 +34,11 @@ struct Row {
     direction: &'static str,
     adapt_timing: bool,
     push_at_s: f64,
-    /// Largest recovered impulse [N·s] (a lower bound when `at_limit`).
+    /// Largest recovered impulse [N·s], every smaller step recovered too (a lower bound when `at_limit`).
     max_impulse_ns: f64,
     at_limit: bool,
+    /// Whether the walk without a push survived the same window.
+    unpushed_survives: bool,
     trials: usize,
 }
 
@@ -75,31 +77,32 @@ fn recovers(o: &PushBenchOptions, planner: usize, adapt: bool, force: [f64; 3], 
     }
 }
 
-/// Bisection of one row: the largest force (of `o.max_force`) recovered from, whether the
-/// largest was, and the number of trials. Trial folders are `<out>/<tag>-NN`, removed after use.
-fn bisect(o: &PushBenchOptions, planner: usize, adapt: bool, unit: [f64; 3], at: f64, tag: &str) -> Result<(f64, bool, usize), Failure> {
-    let mut trials = 0;
-    let mut run = |f: f64| {
-        trials += 1;
-        let dir = o.out.join(format!("{tag}-{trials:02}"));
+/// One row: pushes of `o.force_step`, 2·`o.force_step`, … up to `o.max_force`, until the first
+/// fall. Returns the largest force recovered from with every smaller one recovered too (walking
+/// is chaotic, so recoverability is not monotone in the impulse and a bisection would report a
+/// lucky value), whether it reached `o.max_force`, and the number of trials. Trial folders are
+/// `<out>/<tag>-NN`, removed after use.
+fn sweep(o: &PushBenchOptions, planner: usize, adapt: bool, unit: [f64; 3], at: f64, tag: &str) -> Result<(f64, bool, usize), Failure> {
+    let steps = (o.max_force / o.force_step).floor().max(1.0) as usize;
+    let mut best = 0.0;
+    // k = 0: the same window without a push (a walk that falls by itself recovers from nothing).
+    for k in 0..=steps {
+        let f = o.force_step * k as f64;
+        let dir = o.out.join(format!("{tag}-{k:02}"));
         let ok = recovers(o, planner, adapt, unit.map(|u| u * f), at, &dir);
         let _ = std::fs::remove_dir_all(&dir);
-        ok
-    };
-    let (mut lo, mut hi) = (0.0, o.max_force);
-    let at_limit = run(hi)?;
-    if at_limit {
-        lo = hi;
-    } else {
-        for _ in 0..o.iterations {
-            let mid = 0.5 * (lo + hi);
-            if run(mid)? { lo = mid } else { hi = mid }
+        if !ok? {
+            return Ok((best, false, k + 1));
         }
+        best = f;
     }
-    Ok((lo, at_limit, trials))
+    Ok((best, true, steps + 1))
 }
 
 pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
+    if !(o.force_step > 0.0 && o.force_step.is_finite() && o.max_force >= o.force_step && o.max_force.is_finite() && o.duration_s > 0.0) {
+        return Err(Failure::BadInput(format!("need 0 < --force-step ≤ --max-force and --push-duration > 0 (got {}, {}, {})", o.force_step, o.max_force, o.duration_s)));
+    }
     let planner = planner_index(&o.config)?;
     std::fs::create_dir_all(&o.out).map_err(|e| Failure::Failed(e.to_string()))?;
     let mut jobs = Vec::new();
@@ -119,9 +122,9 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
             scope.spawn(|| loop {
                 let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                 let Some(&(direction, unit, at, adapt)) = jobs.get(i) else { break };
-                let row = bisect(&o, planner, adapt, unit, at, &format!("row{i:02}")).map(|(lo, at_limit, trials)| {
-                    let row = Row { direction, adapt_timing: adapt, push_at_s: at, max_impulse_ns: lo * o.duration_s, at_limit, trials };
-                    eprintln!("{direction:>8} at {at:.2} s, adapt_timing {adapt:>5}: {:.1} N·s{}", row.max_impulse_ns, if at_limit { " (limit)" } else { "" });
+                let row = sweep(&o, planner, adapt, unit, at, &format!("row{i:02}")).map(|(lo, at_limit, trials)| {
+                    let row = Row { direction, adapt_timing: adapt, push_at_s: at, max_impulse_ns: lo * o.duration_s, at_limit, unpushed_survives: trials > 1 || at_limit, trials };
+                    eprintln!("{direction:>8} at {at:.2} s, adapt_timing {adapt:>5}: {:.1} N·s{}{}", row.max_impulse_ns, if at_limit { " (limit)" } else { "" }, if row.unpushed_survives { "" } else { " (falls without a push)" });
                     row
                 });
                 *results[i].lock().expect("no panics hold this lock") = Some(row);
@@ -132,14 +135,16 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     for r in results {
         rows.push(r.into_inner().expect("no panics hold this lock").expect("every row ran")?);
     }
-    let mut table = String::from("| direction | push at [s] | adapt_timing | max recovered impulse [N·s] | trials |\n|---|---|---|---|---|\n");
+    let mut table = String::from("| direction | push at [s] | adapt_timing | max recovered impulse [N·s] | walk without a push | trials |\n|---|---|---|---|---|---|\n");
     for r in &rows {
-        table += &format!("| {} | {:.2} | {} | {:.1}{} | {} |\n", r.direction, r.push_at_s, r.adapt_timing, r.max_impulse_ns, if r.at_limit { "+" } else { "" }, r.trials);
+        let unpushed = if r.unpushed_survives { "survives" } else { "falls" };
+        table += &format!("| {} | {:.2} | {} | {:.1}{} | {unpushed} | {} |\n", r.direction, r.push_at_s, r.adapt_timing, r.max_impulse_ns, if r.at_limit { "+" } else { "" }, r.trials);
     }
     for direction in ["sagittal", "lateral"] {
         let worst = |adapt: bool| rows.iter().filter(|r| r.direction == direction && r.adapt_timing == adapt).map(|r| r.max_impulse_ns).fold(f64::INFINITY, f64::min);
         let (on, off) = (worst(true), worst(false));
-        table += &format!("\n{direction}: worst case over phases {on:.1} N·s with timing adaptation, {off:.1} N·s without (ratio {:.2})\n", on / off.max(1e-9));
+        let ratio = if off > 0.0 { format!("ratio {:.2}", on / off) } else { "ratio undefined: fixed timing recovers nothing".to_string() };
+        table += &format!("\n{direction}: worst case over phases {on:.1} N·s with timing adaptation, {off:.1} N·s without ({ratio})\n");
     }
     std::fs::write(o.out.join("push_sweep.md"), &table).map_err(|e| Failure::Failed(e.to_string()))?;
     std::fs::write(o.out.join("push_sweep.json"), serde_json::to_string_pretty(&rows).expect("json")).map_err(|e| Failure::Failed(e.to_string()))?;
