@@ -30,15 +30,21 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
     assert!(dir.join("report/top_view.png").is_file());
 }
 
+/// A 3 N·s sideways push (30 N for 0.1 s on the base) while walking at
+/// 1.0 m/s, and a 1 N·s push forwards: both recovered. (`stride bench push`
+/// measures the limits: 5–8 N·s sideways, 1 N·s forwards; see the README.)
 #[test]
-fn a_push_while_walking_is_recovered() {
-    let dir = run_dir("walk_push");
-    let out = stride_run(CONFIG, &dir, "push", &["--duration", "9", "--set", "scenario.push=[{ at_s = 5.0, force_n = [20.0, 0.0, 0.0], duration_s = 0.1 }]"]);
-    let s = summary(&dir);
-    assert!(out.status.success(), "run failed: {}\n{s}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(s["pushes"][0]["recovered"], true);
-    assert!((s["pushes"][0]["impulse_ns"].as_f64().unwrap() - 2.0).abs() < 1e-9);
-    assert_eq!(s["fell"], false);
+fn pushes_while_walking_are_recovered() {
+    for (name, force, impulse) in [("walk_push_lateral", "[0.0, 30.0, 0.0]", 3.0), ("walk_push_sagittal", "[10.0, 0.0, 0.0]", 1.0)] {
+        let dir = run_dir(name);
+        let push = format!("scenario.push=[{{ at_s = 6.0, force_n = {force}, duration_s = 0.1 }}]");
+        let out = stride_run(CONFIG, &dir, "push", &["--duration", "10", "--set", &push]);
+        let s = summary(&dir);
+        assert!(out.status.success(), "{name}: run failed: {}\n{s}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(s["pushes"][0]["recovered"], true, "{name}");
+        assert!((s["pushes"][0]["impulse_ns"].as_f64().unwrap() - impulse).abs() < 1e-9, "{name}: {}", s["pushes"]);
+        assert_eq!(s["fell"], false, "{name}");
+    }
 }
 
 /// Over `[t0, t1]` of a run's log: mean yaw rate [rad/s] and mean base

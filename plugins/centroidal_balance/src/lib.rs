@@ -6,7 +6,7 @@
 //! PD on the CoM and the base orientation:
 //! ```text
 //!   p̈_c,d = K_p (p_c,d − p_c) + K_d (ṗ_c,d − ṗ_c) + p̈_ff
-//!   ω̇_b,d = K_p,ω log(R_d Rᵀ) + K_d,ω (ω_d − ω)
+//!   ω̇_b,d = K_p,ω log(R_d Rᵀ) + K_i,ω ∫log(R_d Rᵀ) + K_d,ω (ω_d − ω)
 //!   b_d   = [ m (p̈_c,d − g_vec) ; I ω̇_b,d − K_h (k_G − I ω_d) ]   (g_vec = model gravity, −9.81 ẑ)
 //! ```
 //! then a QP over the weights ρ ≥ 0 of an m-edge friction pyramid per
@@ -25,6 +25,7 @@
 //! `mu = 0.6`, `edges = 6`, `cone_frame = "world"` (or `"contact"`),
 //! `com_kp = [50, 50, 50]`, `com_kd = [10, 10, 10]`,
 //! `orientation_kp = [50, 50, 50]`, `orientation_kd = [8, 8, 8]`,
+//! `orientation_ki = [0, 0, 0]` (K_i,ω; the integral is clamped to ±`orientation_integral_limit = 0.5` rad·s),
 //! `momentum_kd = [0, 0, 0]` (K_h [1/s]: damping of the centroidal angular momentum k_G,
 //! the angular rows of `h_G = A_G v`; the base's D-term also damps the base's
 //! wobble against the swinging leg, which a point-foot robot cannot stop
@@ -65,6 +66,10 @@ struct BalanceParams {
     orientation_kd: [f64; 3],
     #[serde(default)]
     momentum_kd: [f64; 3],
+    #[serde(default)]
+    orientation_ki: [f64; 3],
+    #[serde(default = "d_ilimit")]
+    orientation_integral_limit: f64,
     #[serde(default = "d_weights")]
     wrench_weights: [f64; 6],
     #[serde(default = "d_reg")]
@@ -100,6 +105,9 @@ fn d_ori_kd() -> [f64; 3] {
 fn d_weights() -> [f64; 6] {
     [1.0; 6]
 }
+fn d_ilimit() -> f64 {
+    0.5
+}
 fn d_reg() -> f64 {
     1e-4
 }
@@ -117,6 +125,10 @@ pub struct CentroidalBalance {
     ori_kp: Vector3<f64>,
     ori_kd: Vector3<f64>,
     momentum_kd: Vector3<f64>,
+    ori_ki: Vector3<f64>,
+    ori_integral_limit: f64,
+    /// ∫ log(R_d Rᵀ) dt, each axis clamped to ±`ori_integral_limit`.
+    ori_integral: Vector3<f64>,
     weights: Vector6<f64>,
     alpha: f64,
     f_min: f64,
@@ -155,7 +167,7 @@ impl StagePlugin for CentroidalBalance {
         if p.edges < 3 {
             return Err(params.error(&key("edges"), "a friction pyramid needs at least 3 edges"));
         }
-        for (name, v) in [("com_kp", &p.com_kp[..]), ("com_kd", &p.com_kd[..]), ("orientation_kp", &p.orientation_kp[..]), ("orientation_kd", &p.orientation_kd[..]), ("momentum_kd", &p.momentum_kd[..]), ("wrench_weights", &p.wrench_weights[..])] {
+        for (name, v) in [("com_kp", &p.com_kp[..]), ("com_kd", &p.com_kd[..]), ("orientation_kp", &p.orientation_kp[..]), ("orientation_kd", &p.orientation_kd[..]), ("momentum_kd", &p.momentum_kd[..]), ("orientation_ki", &p.orientation_ki[..]), ("orientation_integral_limit", &[p.orientation_integral_limit][..]), ("wrench_weights", &p.wrench_weights[..])] {
             if !nonneg(v) {
                 return Err(params.error(&key(name), "values must be finite and ≥ 0"));
             }
@@ -188,6 +200,9 @@ impl StagePlugin for CentroidalBalance {
             ori_kp: p.orientation_kp.into(),
             ori_kd: p.orientation_kd.into(),
             momentum_kd: p.momentum_kd.into(),
+            ori_ki: p.orientation_ki.into(),
+            ori_integral_limit: p.orientation_integral_limit,
+            ori_integral: Vector3::zeros(),
             weights: Vector6::from_row_slice(&p.wrench_weights),
             alpha: p.regularization,
             f_min: p.min_normal_force,
@@ -224,6 +239,11 @@ impl CentroidalBalance {
         r * ic * r.transpose()
     }
 
+    /// `log(R_d Rᵀ)` (world axes) of the base orientation.
+    pub fn orientation_error(ctx: &TickContext, frame: &ControlFrame) -> Vector3<f64> {
+        log3(&(frame.plan.base_rotation * ctx.dynamics.data.o_m_i[1].rotation.transpose()))
+    }
+
     /// The desired centroidal wrench `b_d` of the seed's PD (see the crate docs).
     pub fn wrench_target(&self, ctx: &TickContext, frame: &ControlFrame) -> Vector6<f64> {
         let d = &ctx.dynamics.data;
@@ -231,7 +251,9 @@ impl CentroidalBalance {
         let acc = self.com_kp.component_mul(&(plan.com - d.com)) + self.com_kd.component_mul(&(plan.com_velocity - d.vcom)) + plan.com_acceleration;
         let r = d.o_m_i[1].rotation;
         let omega = r * ctx.v.fixed_rows::<3>(3);
-        let wdot = self.ori_kp.component_mul(&log3(&(plan.base_rotation * r.transpose()))) + self.ori_kd.component_mul(&(plan.base_angular_velocity - omega));
+        let wdot = self.ori_kp.component_mul(&Self::orientation_error(ctx, frame))
+            + self.ori_ki.component_mul(&self.ori_integral)
+            + self.ori_kd.component_mul(&(plan.base_angular_velocity - omega));
         let inertia = match self.inertia {
             Some(i) => r * Matrix3::from_diagonal(&i) * r.transpose(),
             None => Self::composite_inertia(ctx),
@@ -342,6 +364,16 @@ impl CentroidalBalance {
 
 impl Stage for CentroidalBalance {
     fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+        if self.ori_ki != Vector3::zeros() {
+            let e = Self::orientation_error(ctx, frame);
+            let lim = self.ori_integral_limit;
+            for a in 0..3 {
+                let i = self.ori_integral[a] + e[a] * ctx.dt;
+                if i.is_finite() {
+                    self.ori_integral[a] = i.clamp(-lim, lim);
+                }
+            }
+        }
         let b = self.wrench_target(ctx, frame);
         let nc = self.stance.len();
         // Stance flags copied without allocating (the plan is sized for the robot).

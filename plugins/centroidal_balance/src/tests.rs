@@ -205,3 +205,30 @@ fn momentum_damping_adds_minus_kh_times_centroidal_angular_momentum() {
     assert!((got - want).norm() < 1e-12, "{got} vs {want}");
     assert_eq!((damped - plain).fixed_rows::<3>(0).norm(), 0.0);
 }
+
+#[test]
+fn orientation_integral_accumulates_the_error_and_is_clamped() {
+    let mut fx = Fixture::point_foot();
+    fx.randomize(4, 0.0, 0.0);
+    let mut frame = fx.frame();
+    // a constant 0.1 rad yaw error of the plan
+    let yaw = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), 0.1);
+    frame.plan.base_rotation = yaw.matrix() * frame.plan.base_rotation;
+    let mut bal = make("orientation_kp = [0, 0, 0]\norientation_kd = [0, 0, 0]\norientation_ki = [0, 0, 2]\norientation_integral_limit = 0.05", &fx);
+    let izz = CentroidalBalance::composite_inertia(&fx.ctx())[(2, 2)];
+    let ctx = fx.ctx(); // dt = 1 ms
+    for _ in 0..300 {
+        bal.process(&ctx, &mut frame).unwrap();
+    }
+    // ∫e dt = 0.1 · 0.3 s = 0.03 rad·s (below the 0.05 clamp): τ_z = I_zz·k_i·0.03
+    let tau = bal.wrench_target(&ctx, &frame)[5];
+    let inertia = CentroidalBalance::composite_inertia(&ctx);
+    let want = (inertia * Vector3::new(0.0, 0.0, 2.0 * 0.03))[2];
+    assert!((tau - want).abs() < 1e-6 * want.abs().max(1.0), "{tau} vs {want} (I_zz {izz})");
+    for _ in 0..1000 {
+        bal.process(&ctx, &mut frame).unwrap();
+    }
+    let tau = bal.wrench_target(&ctx, &frame)[5];
+    let want = (inertia * Vector3::new(0.0, 0.0, 2.0 * 0.05))[2];
+    assert!((tau - want).abs() < 1e-6 * want.abs().max(1.0), "clamped: {tau} vs {want}");
+}
