@@ -65,7 +65,7 @@ fn summary_lists_joints_masses_and_contacts() {
     let out = stride(&["robot", "inspect", "robots/point_foot"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    for needle in ["nq = 13, nv = 12", "total mass 18.600 kg", "left_hip_abduction", "right_knee", "left_foot", "point on frame"] {
+    for needle in ["nq = 13, nv = 12", "total mass 18.600 kg", "left_hip_abduction", "right_knee", "left_foot", "rolling ball, r = 0.032 m on frame"] {
         assert!(text.contains(needle), "summary lacks '{needle}':\n{text}");
     }
 }
