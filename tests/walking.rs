@@ -32,7 +32,7 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
 
 /// A 3 N·s sideways push (30 N for 0.1 s on the base) while walking at
 /// 1.0 m/s, and a 1 N·s push forwards: both recovered. (`stride bench push`
-/// measures the limits: 5–8 N·s sideways, 1 N·s forwards; see the README.)
+/// measures the limits: 3–5 N·s sideways, 4–5 N·s forwards; see the README.)
 #[test]
 fn pushes_while_walking_are_recovered() {
     for (name, force, impulse) in [("walk_push_lateral", "[0.0, 30.0, 0.0]", 3.0), ("walk_push_sagittal", "[10.0, 0.0, 0.0]", 1.0)] {
