@@ -126,10 +126,10 @@ fn walking_backwards_is_tracked() {
 
 /// The top of the forward range. Not reached yet: at 1.2 m/s the robot
 /// walks at 1.15–1.25 m/s for 3–8 s, then its step width and yaw wobble grow
-/// until the joints saturate and it falls (6–10 s into the run, whatever the
+/// until the joints saturate and it falls (6–12 s into the run, whatever the
 /// step timing bounds). Run with `cargo test -- --ignored` to see it.
 #[test]
-#[ignore = "1.2 m/s falls after 6-10 s (see the doc comment)"]
+#[ignore = "1.2 m/s falls after 6-12 s (see the doc comment)"]
 fn walking_at_1_2_m_s_is_tracked() {
     check_case(&Case { name: "fast", sets: &["scenario.walk.velocity=[1.2, 0.0, 0.0]"], want: [1.2, 0.0, 0.0], before: None, tol: TOL });
 }
