@@ -5,25 +5,12 @@
 mod common;
 
 use common::*;
-use std::time::{Duration, Instant};
 
 #[test]
 fn monitor_sees_the_run_and_cmd_vel_reaches_the_controller() {
     let dir = run_dir("monitor_cmd_vel");
-    let port = free_port();
-    let id = format!("mon-{port}");
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut run = stride()
-        .args(["run", "configs/point_foot_fixed_base.toml", "--quiet", "--duration", "40", "--out"])
-        .arg(&dir)
-        .args(["--set", &format!("transport.listen=[\"{endpoint}\"]"), "--set", &format!("bridge.id=\"{id}\"")])
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while !std::fs::metadata(dir.join("telemetry.csv")).map(|m| m.len() > 100_000).unwrap_or(false) {
-        assert!(Instant::now() < deadline, "the run never started");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let LiveRun { child: mut run, id, endpoint } = spawn_live_run("configs/point_foot_fixed_base.toml", &dir, "mon", "40", &[]);
+    wait_for_telemetry(&dir, 100_000);
     let monitor = stride().args(["monitor", "--once", "--window", "0.5", "--robot", &id, "--connect", &endpoint]).output().unwrap();
     let view = String::from_utf8_lossy(&monitor.stdout);
     assert!(monitor.status.success(), "monitor failed: {}", String::from_utf8_lossy(&monitor.stderr));

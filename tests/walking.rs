@@ -153,23 +153,10 @@ fn turning_is_tracked() {
 /// than real time, so the window is read from the log's `cmd_vx` column.
 #[test]
 fn a_live_cmd_vel_over_zenoh_is_walked_on() {
-    use std::time::{Duration, Instant};
     let dir = run_dir("walk_live_cmd_vel");
-    let port = free_port();
-    let id = format!("live-{port}");
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let mut run = stride()
-        .args(["run", CONFIG, "--quiet", "--duration", "45", "--out"])
-        .arg(&dir)
-        .args(["--set", &format!("transport.listen=[\"{endpoint}\"]"), "--set", &format!("bridge.id=\"{id}\""), "--set", "scenario.walk.velocity=[0.0, 0.0, 0.0]"])
-        .spawn()
-        .unwrap();
+    let LiveRun { child: mut run, id, endpoint } = spawn_live_run(CONFIG, &dir, "live", "45", &["--set", "scenario.walk.velocity=[0.0, 0.0, 0.0]"]);
     // Wait until the robot is walking (in place): > 3 s of simulated time logged.
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while std::fs::metadata(dir.join("telemetry.csv")).map(|m| m.len()).unwrap_or(0) < 3 * 1000 * 700 {
-        assert!(Instant::now() < deadline, "the run never got going");
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_for_telemetry(&dir, 3 * 1000 * 700);
     let sent = stride().args(["cmd-vel", "0.5", "0.0", "0.0", "--for", "12.0", "--robot", &id, "--connect", &endpoint]).status().unwrap();
     assert!(sent.success());
     let status = run.wait().unwrap();

@@ -156,7 +156,12 @@ impl Contact {
     /// centre at height r, it does not accelerate into the ground.
     /// Needs `forward_kinematics(q, v, 0)`.
     pub fn jdot_v(&self, model: &Model, data: &Data) -> Motion {
-        let p = self.point(model, data);
+        self.jdot_v_at(data, &self.point(model, data))
+    }
+
+    /// [`Contact::jdot_v`] at the contact point `p` already found by
+    /// [`Contact::point`] or [`Contact::jacobian`] for this state.
+    pub fn jdot_v_at(&self, data: &Data, p: &ContactPoint) -> Motion {
         let mut a = point_classical_acceleration(data, p.joint, &p.position, &p.rotation, ReferenceFrame::LocalWorldAligned);
         if let ContactGeometry::Ball { radius } = self.geometry {
             let w = data.ov[p.joint].angular;

@@ -120,3 +120,35 @@ pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 pub fn summary(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
 }
+
+/// A `stride run` in the background with its own zenoh endpoint, for tests that
+/// talk to it from other processes (`stride monitor`, `stride cmd-vel`).
+pub struct LiveRun {
+    pub child: std::process::Child,
+    /// The robot id (`bridge.id`) and the endpoint it listens on.
+    pub id: String,
+    pub endpoint: String,
+}
+
+pub fn spawn_live_run(config: &str, dir: &Path, tag: &str, duration_s: &str, extra: &[&str]) -> LiveRun {
+    let port = free_port();
+    let id = format!("{tag}-{port}");
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let child = stride()
+        .args(["run", config, "--quiet", "--duration", duration_s, "--out"])
+        .arg(dir)
+        .args(["--set", &format!("transport.listen=[\"{endpoint}\"]"), "--set", &format!("bridge.id=\"{id}\"")])
+        .args(extra)
+        .spawn()
+        .unwrap();
+    LiveRun { child, id, endpoint }
+}
+
+/// Waits (at most 120 s) until the run's `telemetry.csv` holds `bytes`.
+pub fn wait_for_telemetry(dir: &Path, bytes: u64) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while std::fs::metadata(dir.join("telemetry.csv")).map(|m| m.len()).unwrap_or(0) < bytes {
+        assert!(std::time::Instant::now() < deadline, "the run never got going");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}

@@ -246,12 +246,17 @@ impl CentroidalBalance {
 
     /// The desired centroidal wrench `b_d` of the seed's PD (see the crate docs).
     pub fn wrench_target(&self, ctx: &TickContext, frame: &ControlFrame) -> Vector6<f64> {
+        self.wrench_target_for(ctx, frame, &Self::orientation_error(ctx, frame))
+    }
+
+    /// [`Self::wrench_target`] with the orientation error `e = log(R_d Rᵀ)` already computed.
+    fn wrench_target_for(&self, ctx: &TickContext, frame: &ControlFrame, e: &Vector3<f64>) -> Vector6<f64> {
         let d = &ctx.dynamics.data;
         let plan = &frame.plan;
         let acc = self.com_kp.component_mul(&(plan.com - d.com)) + self.com_kd.component_mul(&(plan.com_velocity - d.vcom)) + plan.com_acceleration;
         let r = d.o_m_i[1].rotation;
         let omega = r * ctx.v.fixed_rows::<3>(3);
-        let wdot = self.ori_kp.component_mul(&Self::orientation_error(ctx, frame))
+        let wdot = self.ori_kp.component_mul(e)
             + self.ori_ki.component_mul(&self.ori_integral)
             + self.ori_kd.component_mul(&(plan.base_angular_velocity - omega));
         let inertia = match self.inertia {
@@ -364,8 +369,8 @@ impl CentroidalBalance {
 
 impl Stage for CentroidalBalance {
     fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+        let e = Self::orientation_error(ctx, frame);
         if self.ori_ki != Vector3::zeros() {
-            let e = Self::orientation_error(ctx, frame);
             let lim = self.ori_integral_limit;
             for a in 0..3 {
                 let i = self.ori_integral[a] + e[a] * ctx.dt;
@@ -374,7 +379,7 @@ impl Stage for CentroidalBalance {
                 }
             }
         }
-        let b = self.wrench_target(ctx, frame);
+        let b = self.wrench_target_for(ctx, frame, &e);
         let nc = self.stance.len();
         // Stance flags copied without allocating (the plan is sized for the robot).
         let mut mask = [false; 16];
