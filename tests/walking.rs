@@ -32,7 +32,8 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
 
 /// A 3 N·s sideways push (30 N for 0.1 s on the base) while walking at
 /// 1.0 m/s, and a 1 N·s push forwards: both recovered. (`stride bench push`
-/// measures the limits: 3–5 N·s sideways, 4–5 N·s forwards; see the README.)
+/// measures the limits per gait phase: 3–6 N·s forwards, 1–8 N·s sideways;
+/// see the README.)
 #[test]
 fn pushes_while_walking_are_recovered() {
     for (name, force, impulse) in [("walk_push_lateral", "[0.0, 30.0, 0.0]", 3.0), ("walk_push_sagittal", "[10.0, 0.0, 0.0]", 1.0)] {
@@ -45,6 +46,28 @@ fn pushes_while_walking_are_recovered() {
         assert!((s["pushes"][0]["impulse_ns"].as_f64().unwrap() - impulse).abs() < 1e-9, "{name}: {}", s["pushes"]);
         assert_eq!(s["fell"], false, "{name}");
     }
+}
+
+/// Step-timing adaptation is what recovers a 3 N·s forward push (30 N for
+/// 0.1 s at 6.09 s, a third into a step): the same push with
+/// `adapt_timing = false` fells the robot, which walks without it. (The sweep
+/// of `stride bench push` at this phase: 6 N·s with adaptation, 1 N·s without.)
+#[test]
+fn timing_adaptation_recovers_a_push_fixed_timing_does_not() {
+    let push = "scenario.push=[{ at_s = 6.09, force_n = [30.0, 0.0, 0.0], duration_s = 0.1 }]";
+    let mut recovered = Vec::new();
+    for adapt in ["true", "false"] {
+        let name = format!("walk_push_adapt_{adapt}");
+        let dir = run_dir(&name);
+        let timing = format!("stages[0].params.adapt_timing={adapt}");
+        let out = stride_run(CONFIG, &dir, "push", &["--duration", "10", "--set", push, "--set", &timing]);
+        let s = summary(&dir);
+        assert!(s["pushes"][0]["impulse_ns"].as_f64().is_some_and(|j| (j - 3.0).abs() < 1e-9), "{name}: {s}");
+        assert_eq!(s["pushes"][0]["recovered"] == true, s["fell"] == false, "{name}: {}", s["pushes"]);
+        assert_eq!(out.status.success(), s["fell"] == false, "{name}: {}", String::from_utf8_lossy(&out.stderr));
+        recovered.push(s["pushes"][0]["recovered"] == true);
+    }
+    assert_eq!(recovered, [true, false], "[with adaptation, fixed timing] recovered");
 }
 
 /// Over `[t0, t1]` of a run's log: mean yaw rate [rad/s] and mean base
@@ -124,12 +147,8 @@ fn walking_backwards_is_tracked() {
     check_case(&Case { name: "backwards", sets: &["scenario.walk.velocity=[-0.5, 0.0, 0.0]"], want: [-0.5, 0.0, 0.0], before: None, tol: TOL });
 }
 
-/// The top of the forward range. Not reached yet: at 1.2 m/s the robot
-/// walks at 1.15–1.25 m/s for 3–8 s, then its step width and yaw wobble grow
-/// until the joints saturate and it falls (6–12 s into the run, whatever the
-/// step timing bounds). Run with `cargo test -- --ignored` to see it.
+/// The top of the forward range.
 #[test]
-#[ignore = "1.2 m/s falls after 6-12 s (see the doc comment)"]
 fn walking_at_1_2_m_s_is_tracked() {
     check_case(&Case { name: "fast", sets: &["scenario.walk.velocity=[1.2, 0.0, 0.0]"], want: [1.2, 0.0, 0.0], before: None, tol: TOL });
 }
