@@ -124,7 +124,7 @@ enum BenchCommand {
         /// Override a config value in every trial (TOML syntax), as `stride run --set`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
-        /// Rows bisected in parallel (default: the number of CPUs).
+        /// Rows swept in parallel (default: the number of CPUs).
         #[arg(long)]
         jobs: Option<usize>,
     },

@@ -37,15 +37,24 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
 #[test]
 fn pushes_while_walking_are_recovered() {
     for (name, force, impulse) in [("walk_push_lateral", "[0.0, 30.0, 0.0]", 3.0), ("walk_push_sagittal", "[10.0, 0.0, 0.0]", 1.0)] {
-        let dir = run_dir(name);
-        let push = format!("scenario.push=[{{ at_s = 6.0, force_n = {force}, duration_s = 0.1 }}]");
-        let out = stride_run(CONFIG, &dir, "push", &["--duration", "10", "--set", &push]);
-        let s = summary(&dir);
+        let (out, s) = push_run(name, 6.0, force, impulse, &[]);
         assert!(out.status.success(), "{name}: run failed: {}\n{s}", String::from_utf8_lossy(&out.stderr));
         assert_eq!(s["pushes"][0]["recovered"], true, "{name}");
-        assert!((s["pushes"][0]["impulse_ns"].as_f64().unwrap() - impulse).abs() < 1e-9, "{name}: {}", s["pushes"]);
         assert_eq!(s["fell"], false, "{name}");
     }
+}
+
+/// A 10 s walk with one 0.1 s push of `force` ([x, y, z] in TOML) at `at_s`,
+/// plus `extra` arguments; checks the summary records the push's `impulse`.
+fn push_run(name: &str, at_s: f64, force: &str, impulse: f64, extra: &[&str]) -> (std::process::Output, serde_json::Value) {
+    let dir = run_dir(name);
+    let push = format!("scenario.push=[{{ at_s = {at_s}, force_n = {force}, duration_s = 0.1 }}]");
+    let mut args = vec!["--duration", "10", "--set", &push];
+    args.extend(extra);
+    let out = stride_run(CONFIG, &dir, "push", &args);
+    let s = summary(&dir);
+    assert!(s["pushes"][0]["impulse_ns"].as_f64().is_some_and(|j| (j - impulse).abs() < 1e-9), "{name}: {s}");
+    (out, s)
 }
 
 /// Step-timing adaptation is what recovers a 3 N·s forward push (30 N for
@@ -54,15 +63,11 @@ fn pushes_while_walking_are_recovered() {
 /// of `stride bench push` at this phase: 6 N·s with adaptation, 1 N·s without.)
 #[test]
 fn timing_adaptation_recovers_a_push_fixed_timing_does_not() {
-    let push = "scenario.push=[{ at_s = 6.09, force_n = [30.0, 0.0, 0.0], duration_s = 0.1 }]";
     let mut recovered = Vec::new();
     for adapt in ["true", "false"] {
         let name = format!("walk_push_adapt_{adapt}");
-        let dir = run_dir(&name);
         let timing = format!("stages[0].params.adapt_timing={adapt}");
-        let out = stride_run(CONFIG, &dir, "push", &["--duration", "10", "--set", push, "--set", &timing]);
-        let s = summary(&dir);
-        assert!(s["pushes"][0]["impulse_ns"].as_f64().is_some_and(|j| (j - 3.0).abs() < 1e-9), "{name}: {s}");
+        let (out, s) = push_run(&name, 6.09, "[30.0, 0.0, 0.0]", 3.0, &["--set", &timing]);
         assert_eq!(s["pushes"][0]["recovered"] == true, s["fell"] == false, "{name}: {}", s["pushes"]);
         assert_eq!(out.status.success(), s["fell"] == false, "{name}: {}", String::from_utf8_lossy(&out.stderr));
         recovered.push(s["pushes"][0]["recovered"] == true);

@@ -25,7 +25,7 @@ pub struct PushBenchOptions {
     pub settle_s: f64,
     /// `--set KEY=VALUE` overrides passed to every trial.
     pub overrides: Vec<String>,
-    /// Rows (direction × phase × adapt_timing) bisected at once.
+    /// Rows (direction × phase × adapt_timing) swept at once.
     pub jobs: usize,
 }
 
@@ -77,26 +77,35 @@ fn recovers(o: &PushBenchOptions, planner: usize, adapt: bool, force: [f64; 3], 
     }
 }
 
-/// One row: pushes of `o.force_step`, 2·`o.force_step`, … up to `o.max_force`, until the first
-/// fall. Returns the largest force recovered from with every smaller one recovered too (walking
-/// is chaotic, so recoverability is not monotone in the impulse and a bisection would report a
-/// lucky value), whether it reached `o.max_force`, and the number of trials. Trial folders are
-/// `<out>/<tag>-NN`, removed after use.
-fn sweep(o: &PushBenchOptions, planner: usize, adapt: bool, unit: [f64; 3], at: f64, tag: &str) -> Result<(f64, bool, usize), Failure> {
+/// What one row's sweep found.
+struct Sweep {
+    /// Largest force recovered from, every smaller step recovered too [N].
+    max_force: f64,
+    /// Whether `o.max_force` itself was recovered from.
+    at_limit: bool,
+    /// Whether the first trial, the same window without a push, survived.
+    unpushed_survives: bool,
+    trials: usize,
+}
+
+/// One row: the window without a push, then pushes of `o.force_step`, 2·`o.force_step`, … up to
+/// `o.max_force`, until the first fall (walking is chaotic, so recoverability is not monotone in
+/// the impulse and a bisection would report a lucky value). Trial folders are `<out>/<tag>-NN`,
+/// removed after use.
+fn sweep(o: &PushBenchOptions, planner: usize, adapt: bool, unit: [f64; 3], at: f64, tag: &str) -> Result<Sweep, Failure> {
     let steps = (o.max_force / o.force_step).floor().max(1.0) as usize;
-    let mut best = 0.0;
-    // k = 0: the same window without a push (a walk that falls by itself recovers from nothing).
+    let mut max_force = 0.0;
     for k in 0..=steps {
         let f = o.force_step * k as f64;
         let dir = o.out.join(format!("{tag}-{k:02}"));
         let ok = recovers(o, planner, adapt, unit.map(|u| u * f), at, &dir);
         let _ = std::fs::remove_dir_all(&dir);
         if !ok? {
-            return Ok((best, false, k + 1));
+            return Ok(Sweep { max_force, at_limit: false, unpushed_survives: k > 0, trials: k + 1 });
         }
-        best = f;
+        max_force = f;
     }
-    Ok((best, true, steps + 1))
+    Ok(Sweep { max_force, at_limit: true, unpushed_survives: true, trials: steps + 1 })
 }
 
 pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
@@ -115,26 +124,30 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     }
     // Rows are independent: `o.jobs` workers take them in order (each trial is a lockstep
     // run, so the results do not depend on how many run at once).
+    // Each worker returns the rows it ran, with their index.
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<Result<Row, Failure>>>> = jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..o.jobs.max(1).min(jobs.len()) {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                let Some(&(direction, unit, at, adapt)) = jobs.get(i) else { break };
-                let row = sweep(&o, planner, adapt, unit, at, &format!("row{i:02}")).map(|(lo, at_limit, trials)| {
-                    let row = Row { direction, adapt_timing: adapt, push_at_s: at, max_impulse_ns: lo * o.duration_s, at_limit, unpushed_survives: trials > 1 || at_limit, trials };
-                    eprintln!("{direction:>8} at {at:.2} s, adapt_timing {adapt:>5}: {:.1} N·s{}{}", row.max_impulse_ns, if at_limit { " (limit)" } else { "" }, if row.unpushed_survives { "" } else { " (falls without a push)" });
-                    row
-                });
-                *results[i].lock().expect("no panics hold this lock") = Some(row);
-            });
-        }
+    let mut done: Vec<(usize, Result<Row, Failure>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..o.jobs.max(1).min(jobs.len()))
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        let Some(&(direction, unit, at, adapt)) = jobs.get(i) else { break mine };
+                        let row = sweep(&o, planner, adapt, unit, at, &format!("row{i:02}")).map(|sw| {
+                            let row = Row { direction, adapt_timing: adapt, push_at_s: at, max_impulse_ns: sw.max_force * o.duration_s, at_limit: sw.at_limit, unpushed_survives: sw.unpushed_survives, trials: sw.trials };
+                            eprintln!("{direction:>8} at {at:.2} s, adapt_timing {adapt:>5}: {:.1} N·s{}{}", row.max_impulse_ns, if row.at_limit { " (limit)" } else { "" }, if row.unpushed_survives { "" } else { " (falls without a push)" });
+                            row
+                        });
+                        mine.push((i, row));
+                    }
+                })
+            })
+            .collect();
+        workers.into_iter().flat_map(|w| w.join().expect("a push-bench worker panicked")).collect()
     });
-    let mut rows = Vec::new();
-    for r in results {
-        rows.push(r.into_inner().expect("no panics hold this lock").expect("every row ran")?);
-    }
+    done.sort_by_key(|(i, _)| *i);
+    let rows = done.into_iter().map(|(_, r)| r).collect::<Result<Vec<Row>, Failure>>()?;
     let mut table = String::from("| direction | push at [s] | adapt_timing | max recovered impulse [N·s] | walk without a push | trials |\n|---|---|---|---|---|---|\n");
     for r in &rows {
         let unpushed = if r.unpushed_survives { "survives" } else { "falls" };
