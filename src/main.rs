@@ -98,16 +98,16 @@ enum Command {
 
 #[derive(Subcommand)]
 enum BenchCommand {
-    /// Largest recovered push impulse, sagittal and lateral, at several gait phases, timing adaptation on and off.
+    /// Largest recovered push impulse, sagittal and sideways (towards and away from the stance foot), at several phases of a step, timing adaptation on and off.
     Push {
         config: std::path::PathBuf,
         #[arg(long, default_value = "bench-out/push")]
         out: std::path::PathBuf,
-        /// First push time [s] (walking must be steady by then).
+        /// The pushed step is the first to begin at or after this time [s] (walking must be steady by then).
         #[arg(long, default_value_t = 6.0)]
         at: f64,
-        /// Phase offsets added to --at [s], comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "0.0,0.09,0.18")]
+        /// Phases: push starts after the pushed step's touchdown [s], comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "0.02,0.1,0.18")]
         offsets: Vec<f64>,
         /// Push duration [s].
         #[arg(long, default_value_t = 0.1)]

@@ -15,16 +15,21 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 def main(path):
     rows = json.load(open(path))
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
-    for ax, direction in zip(axes, ("sagittal", "lateral")):
+    directions = {
+        "sagittal": "sagittal",
+        "towards_stance": "sideways, towards the stance foot",
+        "away_from_stance": "sideways, away from the stance foot",
+    }
+    fig, axes = plt.subplots(1, len(directions), figsize=(14, 4), sharey=True)
+    for ax, (direction, title) in zip(axes, directions.items()):
         sel = [r for r in rows if r["direction"] == direction]
-        phases = sorted({r["push_at_s"] for r in sel})
+        phases = sorted({r["after_touchdown_s"] for r in sel})
         for k, adapt in enumerate((True, False)):
-            vals = [next((r["max_impulse_ns"] for r in sel if r["push_at_s"] == p and r["adapt_timing"] == adapt), 0) for p in phases]
+            vals = [next((r["max_impulse_ns"] for r in sel if r["after_touchdown_s"] == p and r["adapt_timing"] == adapt), 0) for p in phases]
             xs = [i + (k - 0.5) * 0.38 for i in range(len(phases))]
             ax.bar(xs, vals, width=0.36, label="timing adaptation " + ("on" if adapt else "off"))
-        ax.set_xticks(range(len(phases)), [f"t = {p:.2f} s" for p in phases])
-        ax.set_title(f"{direction} push")
+        ax.set_xticks(range(len(phases)), [f"{p:.2f} s after touchdown" for p in phases])
+        ax.set_title(f"{title} push")
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("largest recovered impulse [N·s]")
     axes[0].legend()
