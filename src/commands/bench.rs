@@ -52,7 +52,7 @@ impl Direction {
         }
     }
 
-    /// Unit force in the world frame for a step with base yaw `yaw` on the left (`left_stance`) or right foot.
+    /// Unit force in the world frame for a step walking towards `step.yaw` on the left (`left_stance`) or right foot.
     fn unit(self, step: &Touchdown) -> [f64; 3] {
         let (s, c) = step.yaw.sin_cos();
         let left = [-s, c, 0.0];
@@ -85,7 +85,7 @@ struct Row {
 struct Touchdown {
     time: f64,
     left_stance: bool,
-    /// Base yaw at the touchdown [rad].
+    /// Walking direction before the touchdown [rad].
     yaw: f64,
 }
 
@@ -101,23 +101,29 @@ fn planner_index(config: &Path) -> Result<usize, Failure> {
 }
 
 /// The first touchdown at or after `at` in a run's `telemetry.csv`: the tick where the planner's
-/// `steps` counter moves on, with the stance foot (`left_foot_stance`) and base yaw there.
+/// `steps` counter moves on, with the stance foot (`left_foot_stance`) there. The heading is the
+/// direction the CoM travelled over the gait cycle (two steps) before it: the base's own yaw
+/// wobbles with every swing.
 fn first_touchdown(telemetry: &Path, at: f64) -> Result<Touchdown, Failure> {
     let bad = |e: &dyn std::fmt::Display| Failure::Failed(format!("{}: {e}", telemetry.display()));
     let mut reader = csv::Reader::from_path(telemetry).map_err(|e| bad(&e))?;
     let header = reader.headers().map_err(|e| bad(&e))?.clone();
     let column = |name: &str| header.iter().position(|c| c == name).ok_or_else(|| bad(&format!("no `{name}` column")));
-    let cols = ["t", "steps", "left_foot_stance", "base_qw", "base_qx", "base_qy", "base_qz"].map(column);
-    let cols: Vec<usize> = cols.into_iter().collect::<Result<_, _>>()?;
+    let cols: Vec<usize> = ["t", "steps", "left_foot_stance", "com_x", "com_y"].map(column).into_iter().collect::<Result<_, _>>()?;
     let mut last_steps = None;
+    // CoM at the last two touchdowns, oldest first.
+    let mut earlier: [Option<[f64; 2]>; 2] = [None, None];
     for record in reader.records() {
         let record = record.map_err(|e| bad(&e))?;
         let v: Vec<f64> = cols.iter().map(|&i| record.get(i).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)).collect();
-        let (t, steps) = (v[0], v[1]);
-        if last_steps.is_some_and(|l| steps > l) && t >= at {
-            let (w, x, y, z) = (v[3], v[4], v[5], v[6]);
-            let yaw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
-            return Ok(Touchdown { time: t, left_stance: v[2] > 0.5, yaw });
+        let (t, steps, com) = (v[0], v[1], [v[3], v[4]]);
+        if last_steps.is_some_and(|l| steps > l) {
+            if t >= at {
+                let Some(from) = earlier[0] else { return Err(bad(&format!("fewer than two steps before {t} s"))) };
+                let yaw = (com[1] - from[1]).atan2(com[0] - from[0]);
+                return Ok(Touchdown { time: t, left_stance: v[2] > 0.5, yaw });
+            }
+            earlier = [earlier[1], Some(com)];
         }
         last_steps = Some(steps);
     }
@@ -225,7 +231,7 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     // Rows and references are independent lockstep runs: the results do not depend on how many run at once.
     let references = parallel(2, o.jobs, |i| reference(&o, planner, i == 0)).into_iter().collect::<Result<Vec<_>, _>>()?;
     for (adapt, (survives, step)) in [true, false].iter().zip(&references) {
-        eprintln!("adapt_timing {adapt:>5}: pushed step begins at {:.3} s on the {} foot; the unpushed walk {}", step.time, if step.left_stance { "left" } else { "right" }, if *survives { "survives" } else { "falls" });
+        eprintln!("adapt_timing {adapt:>5}: pushed step begins at {:.3} s on the {} foot, heading {:.3} rad; the unpushed walk {}", step.time, if step.left_stance { "left" } else { "right" }, step.yaw, if *survives { "survives" } else { "falls" });
     }
     let mut jobs = Vec::new();
     for direction in Direction::ALL {

@@ -593,3 +593,61 @@ fn velocity_correction_integrates_the_tracking_error_and_is_bounded() {
     // Gain 0: the seed's open-loop nominal.
     assert_eq!(velocity_correction([0.0; 2], [1.0, 0.0], [0.0, 0.0], 0.0, 1e-3), [0.0; 2]);
 }
+
+/// The planner's parameters in `configs/point_foot_walk.toml` (the seed scenario), early touchdown
+/// off (the LIPM's feet land when planned).
+fn walk_config_planner(robot: &Robot, adapt_timing: bool) -> DcmPlanner {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/point_foot_walk.toml");
+    let config: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
+    let stages = config["stages"].as_array().unwrap();
+    let planner = stages.iter().find(|s| s["plugin"].as_str() == Some("dcm_planner")).unwrap();
+    let mut p: DcmPlannerParams = planner["params"].clone().try_into().unwrap();
+    p.early_touchdown = false;
+    p.adapt_timing = adapt_timing;
+    DcmPlanner::from_params(p, robot).unwrap()
+}
+
+/// The largest push the planner recovers on the LIPM, walking at 1.0 m/s with the walk config's
+/// gait bounds: an instantaneous CoM velocity change `Δv·direction` at `after_touchdown` seconds
+/// into the first step after 5.9 s, bisected to 0.025 m/s. Recovered: 3 s later it walks at the
+/// commanded velocity again (±0.3 m/s forward, < 0.2 m/s sideways, over its last four steps).
+fn lipm_largest_push(adapt_timing: bool, direction: Vector3<f64>, after_touchdown: f64) -> f64 {
+    let op = |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else if t < 1.5 { Phase::StepInPlace } else { Phase::Walk }, velocity: [1.0, 0.0, 0.0] };
+    let run = |push: Option<(f64, Vector3<f64>)>, seconds: f64| {
+        let mut h = Harness::new();
+        let mut pl = walk_config_planner(&h.robot, adapt_timing);
+        lipm_run(&mut h, &mut pl, seconds, op, push, true).0
+    };
+    let touchdown = run(None, 6.5).iter().map(|s| s.0).find(|t| *t > 5.9).unwrap();
+    let at = touchdown + after_touchdown;
+    let recovers = |dv: f64| {
+        let log = run(Some((at, direction * dv)), at + 3.0);
+        let ((ta, ca), (tb, cb)) = (log[log.len() - 5], log[log.len() - 1]);
+        let v = (cb - ca) / (tb - ta);
+        (v.x - 1.0).abs() < 0.3 && v.y.abs() < 0.2
+    };
+    let (mut lo, mut hi) = (0.0, 3.2);
+    assert!(recovers(lo), "the unpushed LIPM walk is steady");
+    while hi - lo > 0.025 {
+        let mid = 0.5 * (lo + hi);
+        if recovers(mid) { lo = mid } else { hi = mid }
+    }
+    lo
+}
+
+/// Khadiv et al. 2016 (and T-RO 2020, Sec. VII): adapting the step time as well as the location
+/// enlarges the pushes a walk recovers from. On the LIPM (no execution error: the theory's bound
+/// for `stride bench push`), with the walk config's gait bounds, 0.08 s after a touchdown. The
+/// gain is set by how far the step can be shortened: from T_nom (0.275 s at 1.0 m/s here; 0.285 s on
+/// the robot, whose velocity correction raises the reference) down to T_min = 0.2 s.
+#[test]
+fn lipm_timing_adaptation_enlarges_the_recoverable_push() {
+    // Sideways both ways: towards the stance foot and away from it.
+    for (name, direction, least_ratio) in [("sagittal", Vector3::x(), 2.0), ("left", Vector3::y(), 1.4), ("right", -Vector3::y(), 1.4)] {
+        let adapted = lipm_largest_push(true, direction, 0.08);
+        let fixed = lipm_largest_push(false, direction, 0.08);
+        eprintln!("{name}: largest recovered Δv {adapted:.3} m/s adapted, {fixed:.3} m/s fixed, ratio {:.2}", adapted / fixed);
+        assert!(fixed > 0.1, "{name}: fixed timing recovers a push too ({fixed})");
+        assert!(adapted >= least_ratio * fixed, "{name}: adapted {adapted} < {least_ratio} × fixed {fixed}");
+    }
+}
