@@ -271,8 +271,17 @@ fn report(rows: &[Row]) -> String {
         let sel = |adapt: bool| rows.iter().filter(move |r| r.direction == direction && r.adapt_timing == adapt);
         let phases: Vec<String> = sel(true).zip(sel(false)).map(|(a, f)| format!("+{:.2} s: {}", a.after_touchdown_s, ratio(a.max_impulse_ns, f.max_impulse_ns))).collect();
         let worst = |adapt: bool| sel(adapt).map(|r| r.max_impulse_ns).fold(f64::INFINITY, f64::min);
+        // Walking is chaotic: one phase's first fall can be early or late by luck, the mean over phases less so.
+        let mean = |adapt: bool| sel(adapt).map(|r| r.max_impulse_ns).sum::<f64>() / sel(adapt).count().max(1) as f64;
         let (on, off) = (worst(true), worst(false));
-        table += &format!("\n{}: worst phase {on:.1} N·s with timing adaptation, {off:.1} N·s without (ratio {}); ratio per phase {}\n", direction.label(), ratio(on, off), phases.join(", "));
+        let (mean_on, mean_off) = (mean(true), mean(false));
+        table += &format!(
+            "\n{}: mean over phases {mean_on:.1} N·s with timing adaptation, {mean_off:.1} N·s without (ratio {}); worst phase {on:.1} against {off:.1} N·s (ratio {}); ratio per phase {}\n",
+            direction.label(),
+            ratio(mean_on, mean_off),
+            ratio(on, off),
+            phases.join(", ")
+        );
     }
     table
 }
