@@ -107,7 +107,7 @@ enum BenchCommand {
         #[arg(long, default_value_t = 6.0)]
         at: f64,
         /// Phases: push starts after the pushed step's touchdown [s], comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "0.02,0.1,0.18")]
+        #[arg(long, value_delimiter = ',', default_value = "0.02,0.08,0.14,0.2")]
         offsets: Vec<f64>,
         /// Push duration [s].
         #[arg(long, default_value_t = 0.1)]

@@ -24,7 +24,8 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
     // The base stayed up: above the fall height and tilt of the config's [safety].
     assert!(s["faults"].as_array().unwrap().is_empty(), "{}", s["faults"]);
     let steps = &s["walk"]["step_duration_s"];
-    assert!(steps["min"].as_f64().unwrap() >= 0.19 && steps["max"].as_f64().unwrap() <= 0.51, "step durations {steps}");
+    // Within the planner's bounds (t_min 0.15 s, t_max 0.5 s), less 10 ms of early touchdown.
+    assert!(steps["min"].as_f64().unwrap() >= 0.14 && steps["max"].as_f64().unwrap() <= 0.51, "step durations {steps}");
     let phases: Vec<&str> = s["phases"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
     assert_eq!(phases, ["stand", "step_in_place", "walk"]);
     assert!(dir.join("report/top_view.png").is_file());
@@ -32,7 +33,7 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
 
 /// A 3 N·s sideways push (30 N for 0.1 s on the base) while walking at
 /// 1.0 m/s, and a 1 N·s push forwards: both recovered. (`stride bench push`
-/// measures the limits per gait phase: 3–6 N·s forwards, 1–8 N·s sideways;
+/// measures the limits per gait phase: 4–8 N·s forwards, 5–13 N·s sideways;
 /// see the README.)
 #[test]
 fn pushes_while_walking_are_recovered() {
@@ -57,17 +58,17 @@ fn push_run(name: &str, at_s: f64, force: &str, impulse: f64, extra: &[&str]) ->
     (out, s)
 }
 
-/// Step-timing adaptation is what recovers a 3 N·s forward push (30 N for
-/// 0.1 s at 6.09 s, a third into a step): the same push with
-/// `adapt_timing = false` fells the robot, which walks without it. (The sweep
-/// of `stride bench push` at this phase: 6 N·s with adaptation, 1 N·s without.)
+/// Step-timing adaptation is what recovers a 5 N·s forward push (50 N for
+/// 0.1 s at 6.10 s, a third into a step): the same push with
+/// `adapt_timing = false` fells the robot, which walks without it. (Pushes at
+/// 6.10 s: adapted timing recovers 7 N·s, fixed timing 3 N·s and falls at 4.)
 #[test]
 fn timing_adaptation_recovers_a_push_fixed_timing_does_not() {
     let mut recovered = Vec::new();
     for adapt in ["true", "false"] {
         let name = format!("walk_push_adapt_{adapt}");
         let timing = format!("stages[0].params.adapt_timing={adapt}");
-        let (out, s) = push_run(&name, 6.09, "[30.0, 0.0, 0.0]", 3.0, &["--set", &timing]);
+        let (out, s) = push_run(&name, 6.10, "[50.0, 0.0, 0.0]", 5.0, &["--set", &timing]);
         assert_eq!(s["pushes"][0]["recovered"] == true, s["fell"] == false, "{name}: {}", s["pushes"]);
         assert_eq!(out.status.success(), s["fell"] == false, "{name}: {}", String::from_utf8_lossy(&out.stderr));
         recovered.push(s["pushes"][0]["recovered"] == true);

@@ -638,12 +638,13 @@ fn lipm_largest_push(adapt_timing: bool, direction: Vector3<f64>, after_touchdow
 /// Khadiv et al. 2016 (and T-RO 2020, Sec. VII): adapting the step time as well as the location
 /// enlarges the pushes a walk recovers from. On the LIPM (no execution error: the theory's bound
 /// for `stride bench push`), with the walk config's gait bounds, 0.08 s after a touchdown. The
-/// gain is set by how far the step can be shortened: from T_nom (0.275 s at 1.0 m/s here; 0.285 s on
-/// the robot, whose velocity correction raises the reference) down to T_min = 0.2 s.
+/// gain is set by how far the step can be shortened: from T_nom = (T_min + T_nom_max)/2 = 0.25 s down to
+/// the config's T_min = 0.15 s. Measured: 2.85× sagittal, 1.90× and 1.89× sideways (with
+/// T_min = 0.2: 2.4×, 1.6×, 1.5×).
 #[test]
 fn lipm_timing_adaptation_enlarges_the_recoverable_push() {
     // Sideways both ways: towards the stance foot and away from it.
-    for (name, direction, least_ratio) in [("sagittal", Vector3::x(), 2.0), ("left", Vector3::y(), 1.4), ("right", -Vector3::y(), 1.4)] {
+    for (name, direction, least_ratio) in [("sagittal", Vector3::x(), 2.5), ("left", Vector3::y(), 1.7), ("right", -Vector3::y(), 1.7)] {
         let adapted = lipm_largest_push(true, direction, 0.08);
         let fixed = lipm_largest_push(false, direction, 0.08);
         eprintln!("{name}: largest recovered Δv {adapted:.3} m/s adapted, {fixed:.3} m/s fixed, ratio {:.2}", adapted / fixed);
