@@ -33,7 +33,7 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
 
 /// A 3 N·s sideways push (30 N for 0.1 s on the base) while walking at
 /// 1.0 m/s, and a 1 N·s push forwards: both recovered. (`stride bench push`
-/// measures the limits per gait phase: 4–8 N·s forwards, 5–13 N·s sideways;
+/// measures the limits per gait phase: 4–9 N·s forwards, 7–19 N·s sideways;
 /// see the README.)
 #[test]
 fn pushes_while_walking_are_recovered() {

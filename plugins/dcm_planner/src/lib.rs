@@ -75,6 +75,7 @@
 //! heading_leash_per_yaw_rate = 0.4 # ... plus this times |yaw-rate reference| [s]
 //! backend = "active_set"   # or "clarabel" (allocates per solve)
 //! t_margin = 0.001         # ε of τ ≥ e^{ω₀ max(T_min, t+ε)} [s] (capped at dt)
+//! shortening_rate = 0.0    # T shrinks by at most this × dt per tick: τ ≥ τ_prev e^{−ω₀ k dt} (0: no limit)
 //! early_touchdown = true
 //! touchdown_height = 0.005 # [m] above the landing height
 //! left_contact = "left_foot"
@@ -141,6 +142,8 @@ pub struct DcmPlannerParams {
     pub heading_leash_per_yaw_rate: f64,
     pub backend: QpBackend,
     pub t_margin: f64,
+    /// Fastest the planned step time may shrink [s per s] (0: no limit).
+    pub shortening_rate: f64,
     pub early_touchdown: bool,
     pub touchdown_height: f64,
     pub left_contact: String,
@@ -173,6 +176,7 @@ impl Default for DcmPlannerParams {
             heading_leash_per_yaw_rate: 0.4,
             backend: QpBackend::ActiveSet,
             t_margin: 0.001,
+            shortening_rate: 0.0,
             early_touchdown: true,
             touchdown_height: 0.005,
             left_contact: "left_foot".into(),
@@ -297,13 +301,14 @@ impl DcmPlanner {
         let z_c = p.com_height.unwrap_or(dynm.data.com.z - ground);
         let l_p = p.l_p.unwrap_or(((lf - rf).xy()).norm());
         let omega = p.omega.unwrap_or((p.gravity / z_c).sqrt());
-        let checks: [(&str, bool); 10] = [
+        let checks: [(&str, bool); 11] = [
             ("com_height", z_c.is_finite() && z_c > 0.05),
             ("omega", omega.is_finite() && omega > 0.0),
             ("max_acceleration", p.max_acceleration > 0.0 && p.max_yaw_acceleration > 0.0),
             ("heading_leash", p.heading_leash > 0.0 && p.heading_leash_per_yaw_rate >= 0.0),
             ("t_min", p.t_min.is_finite() && p.t_min > 0.0),
             ("t_max", p.t_max.is_finite() && p.t_max > p.t_min),
+            ("shortening_rate", p.shortening_rate.is_finite() && p.shortening_rate >= 0.0),
             ("t_nom_max", p.t_nom_max.is_finite() && p.t_nom_max >= p.t_min && p.t_nom_max <= p.t_max),
             ("l_max", p.l_min.is_finite() && p.l_max.is_finite() && p.l_min < p.l_max),
             ("w_max", p.w_min.is_finite() && p.w_max.is_finite() && p.w_min < p.w_max && l_p + p.w_min > 0.0),
@@ -379,7 +384,10 @@ impl DcmPlanner {
         let alpha = [dh[0] * decay, dh[1] * decay];
         let eps = self.params.t_margin.min(dt.max(0.0));
         let tau_max = (g.omega * g.t_max).exp();
-        let tau_min = (g.omega * g.t_min.max(t + eps)).exp().min(tau_max);
+        let mut tau_min = (g.omega * g.t_min.max(t + eps)).exp().min(tau_max);
+        if self.params.shortening_rate > 0.0 && self.solution_valid {
+            tau_min = tau_min.max(self.solution.tau * (-g.omega * self.params.shortening_rate * dt).exp()).min(tau_max);
+        }
         let tau_bounds = if self.params.adapt_timing {
             [tau_min, tau_max]
         } else {

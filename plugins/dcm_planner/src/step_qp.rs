@@ -8,7 +8,8 @@
 //!                                                   DCM at the end of the step, ξ(T) = u₀ + α τ, minus the next foot)
 //!        b_min ≤ b + ε ≤ b_max                     (2 two-sided rows: viability, softened by ε)
 //!        u_min ≤ u ≤ u_max                         (bounds: step length / width)
-//!        e^{ω₀ max(T_min, t+ε_t)} ≤ τ ≤ e^{ω₀ T_max}   (bounds: timing; lb = ub = τ_nom without adaptation)
+//!        e^{ω₀ max(T_min, t+ε_t)} ≤ τ ≤ e^{ω₀ T_max}   (bounds: timing; lb = ub = τ_nom without adaptation;
+//!                                                   with `shortening_rate` k also τ ≥ τ_prev e^{−ω₀ k dt})
 //! ```
 //!
 //! The equality is linear because t (time since touchdown) and ξ_meas are known each tick.

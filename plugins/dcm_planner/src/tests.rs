@@ -246,6 +246,31 @@ fn timing_lower_bound_follows_elapsed_time() {
     assert!(s.tau.ln() / pl.gait.omega >= t + 0.001 - 1e-9);
 }
 
+/// With `shortening_rate` k the planned step time shrinks by at most k·dt per tick (the swing
+/// foot's trajectory is re-planned every tick and cannot follow a landing time that jumps).
+#[test]
+fn step_time_shrinks_at_most_at_the_shortening_rate() {
+    let r = robot();
+    let (v, t, dt, k) = ([0.0, 0.0], 0.1, 0.001, 2.0);
+    // A DCM 8 cm ahead: the QP wants a much quicker step than the last solution's.
+    let quick = |rate: f64| {
+        let mut pl = planner(&r, |p| p.shortening_rate = rate);
+        pl.stance = Side::Left;
+        let xi = undisturbed_xi(&pl, v, t) + Vector3::new(0.08, 0.0, 0.0);
+        pl.solution = StepSolution::from_nominal(&pl.gait.nominal(v, Side::Left));
+        pl.solution_valid = true;
+        let t_prev = pl.step_duration();
+        let inp = pl.inputs(v, &xi, t, dt);
+        let s = pl.qp.solve(&inp).unwrap();
+        check_solution(&inp, &s);
+        (t_prev, s.tau.ln() / pl.gait.omega)
+    };
+    let (t_prev, t_free) = quick(0.0);
+    assert!(t_free < t_prev - 0.01, "unlimited, the step is {:.3} s sooner", t_prev - t_free);
+    let (t_prev, t_limited) = quick(k);
+    assert!(close(t_limited, t_prev - k * dt, 1e-9), "limited: {t_limited} vs {t_prev} − {}", k * dt);
+}
+
 #[test]
 fn qp_rejects_non_finite_data() {
     let r = robot();
@@ -547,6 +572,11 @@ fn params_parse_with_defaults_and_reject_unknown_keys() {
     let table: toml::Table = text.parse().unwrap();
     let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
     assert!(DcmPlanner::create(&params, &r).is_err());
+    let text = "shortening_rate = -1.0\n";
+    let table: toml::Table = text.parse().unwrap();
+    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
+    let e = DcmPlanner::create(&params, &r).err().unwrap();
+    assert!(e.to_string().contains("shortening_rate"), "{e}");
     let text = "left_contact = \"nose\"\n";
     let table: toml::Table = text.parse().unwrap();
     let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
