@@ -319,7 +319,7 @@ impl DcmPlanner {
         ];
         for (key, ok) in checks {
             if !ok {
-                return Err(format!("invalid `{key}` (needs max_acceleration, max_yaw_acceleration, heading_leash > 0, 0 < t_min < t_max, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"));
+                return Err(format!("invalid `{key}` (needs max_acceleration, max_yaw_acceleration, heading_leash > 0, 0 < t_min < t_max, shortening_rate ≥ 0, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"));
             }
         }
         let gait = Gait { omega, t_min: p.t_min, t_max: p.t_max, t_nom_max: p.t_nom_max, l_min: p.l_min, l_max: p.l_max, w_min: p.w_min, w_max: p.w_max, l_p };
@@ -384,10 +384,12 @@ impl DcmPlanner {
         let alpha = [dh[0] * decay, dh[1] * decay];
         let eps = self.params.t_margin.min(dt.max(0.0));
         let tau_max = (g.omega * g.t_max).exp();
-        let mut tau_min = (g.omega * g.t_min.max(t + eps)).exp().min(tau_max);
+        let mut tau_min = (g.omega * g.t_min.max(t + eps)).exp();
         if self.params.shortening_rate > 0.0 && self.solution_valid {
-            tau_min = tau_min.max(self.solution.tau * (-g.omega * self.params.shortening_rate * dt).exp()).min(tau_max);
+            // T shrinks by at most k·dt this tick: τ ≥ τ_prev e^{−ω₀ k dt}.
+            tau_min = tau_min.max(self.solution.tau * (-g.omega * self.params.shortening_rate * dt).exp());
         }
+        let tau_min = tau_min.min(tau_max);
         let tau_bounds = if self.params.adapt_timing {
             [tau_min, tau_max]
         } else {

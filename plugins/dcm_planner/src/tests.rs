@@ -554,33 +554,22 @@ fn first_step_before_any_solution_falls_back_to_nominal() {
 #[test]
 fn params_parse_with_defaults_and_reject_unknown_keys() {
     let r = robot();
-    let text = "t_min = 0.25\nadapt_timing = false\nbackend = \"clarabel\"\n[weights]\ntau = 5.0\n";
-    let table: toml::Table = text.parse().unwrap();
-    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
-    let pl = DcmPlanner::create(&params, &r).unwrap();
+    let create = |text: &str| {
+        let table: toml::Table = text.parse().unwrap();
+        DcmPlanner::create(&Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params"), &r)
+    };
+    let pl = create("t_min = 0.25\nadapt_timing = false\nbackend = \"clarabel\"\n[weights]\ntau = 5.0\n").unwrap();
     assert_eq!(pl.params().t_min, 0.25);
     assert!(!pl.params().adapt_timing);
     assert_eq!(pl.params().weights.tau, 5.0);
     assert_eq!(pl.params().weights.offset, [1000.0, 1000.0]);
     assert_eq!(pl.qp.backend(), "clarabel");
-    let text = "t_mni = 0.25\n";
-    let table: toml::Table = text.parse().unwrap();
-    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
-    let e = DcmPlanner::create(&params, &r).err().unwrap();
+    let e = create("t_mni = 0.25\n").err().unwrap();
     assert!(e.to_string().contains("t_mni"), "{e}");
-    let text = "t_min = 0.6\n";
-    let table: toml::Table = text.parse().unwrap();
-    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
-    assert!(DcmPlanner::create(&params, &r).is_err());
-    let text = "shortening_rate = -1.0\n";
-    let table: toml::Table = text.parse().unwrap();
-    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
-    let e = DcmPlanner::create(&params, &r).err().unwrap();
+    assert!(create("t_min = 0.6\n").is_err());
+    let e = create("shortening_rate = -1.0\n").err().unwrap();
     assert!(e.to_string().contains("shortening_rate"), "{e}");
-    let text = "left_contact = \"nose\"\n";
-    let table: toml::Table = text.parse().unwrap();
-    let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
-    let e = DcmPlanner::create(&params, &r).err().unwrap();
+    let e = create("left_contact = \"nose\"\n").err().unwrap();
     assert!(e.to_string().contains("nose"), "{e}");
 }
 
