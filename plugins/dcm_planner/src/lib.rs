@@ -76,6 +76,7 @@
 //! backend = "active_set"   # or "clarabel" (allocates per solve)
 //! t_margin = 0.001         # ε of τ ≥ e^{ω₀ max(T_min, t+ε)} [s] (capped at dt)
 //! shortening_rate = 0.0    # T shrinks by at most this × dt per tick: τ ≥ τ_prev e^{−ω₀ k dt} (0: no limit)
+//! commit_horizon = 0.0     # with less than this of the planned step left, u and T are kept [s] (0: re-planned to the end)
 //! early_touchdown = true
 //! touchdown_height = 0.005 # [m] above the landing height
 //! left_contact = "left_foot"
@@ -144,6 +145,9 @@ pub struct DcmPlannerParams {
     pub t_margin: f64,
     /// Fastest the planned step time may shrink [s per s] (0: no limit).
     pub shortening_rate: f64,
+    /// With less than this of the planned step left [s], the step location and time are
+    /// committed: the QP is no longer solved (0: re-planned until touchdown).
+    pub commit_horizon: f64,
     pub early_touchdown: bool,
     pub touchdown_height: f64,
     pub left_contact: String,
@@ -177,6 +181,7 @@ impl Default for DcmPlannerParams {
             backend: QpBackend::ActiveSet,
             t_margin: 0.001,
             shortening_rate: 0.0,
+            commit_horizon: 0.0,
             early_touchdown: true,
             touchdown_height: 0.005,
             left_contact: "left_foot".into(),
@@ -301,7 +306,7 @@ impl DcmPlanner {
         let z_c = p.com_height.unwrap_or(dynm.data.com.z - ground);
         let l_p = p.l_p.unwrap_or(((lf - rf).xy()).norm());
         let omega = p.omega.unwrap_or((p.gravity / z_c).sqrt());
-        let checks: [(&str, bool); 11] = [
+        let checks: [(&str, bool); 12] = [
             ("com_height", z_c.is_finite() && z_c > 0.05),
             ("omega", omega.is_finite() && omega > 0.0),
             ("max_acceleration", p.max_acceleration > 0.0 && p.max_yaw_acceleration > 0.0),
@@ -309,6 +314,7 @@ impl DcmPlanner {
             ("t_min", p.t_min.is_finite() && p.t_min > 0.0),
             ("t_max", p.t_max.is_finite() && p.t_max > p.t_min),
             ("shortening_rate", p.shortening_rate.is_finite() && p.shortening_rate >= 0.0),
+            ("commit_horizon", p.commit_horizon.is_finite() && p.commit_horizon >= 0.0),
             ("t_nom_max", p.t_nom_max.is_finite() && p.t_nom_max >= p.t_min && p.t_nom_max <= p.t_max),
             ("l_max", p.l_min.is_finite() && p.l_max.is_finite() && p.l_min < p.l_max),
             ("w_max", p.w_min.is_finite() && p.w_max.is_finite() && p.w_min < p.w_max && l_p + p.w_min > 0.0),
@@ -319,7 +325,7 @@ impl DcmPlanner {
         ];
         for (key, ok) in checks {
             if !ok {
-                return Err(format!("invalid `{key}` (needs max_acceleration, max_yaw_acceleration, heading_leash > 0, 0 < t_min < t_max, shortening_rate ≥ 0, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"));
+                return Err(format!("invalid `{key}` (needs max_acceleration, max_yaw_acceleration, heading_leash > 0, 0 < t_min < t_max, shortening_rate ≥ 0, commit_horizon ≥ 0, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"));
             }
         }
         let gait = Gait { omega, t_min: p.t_min, t_max: p.t_max, t_nom_max: p.t_nom_max, l_min: p.l_min, l_max: p.l_max, w_min: p.w_min, w_max: p.w_max, l_p };
@@ -427,7 +433,12 @@ impl DcmPlanner {
     }
 
     /// Solves this tick's QP, or falls back (counted).
+    /// Inside the commit horizon (less than `commit_horizon` of the planned step left) the
+    /// solution is kept: the swing foot can no longer follow a landing point or time that moves.
     fn plan_step(&mut self, v: [f64; 2], xi: &Vector3<f64>, xi_ok: bool, t: f64, dt: f64) {
+        if self.solution_valid && self.step_duration() - t < self.params.commit_horizon {
+            return;
+        }
         if xi_ok {
             let inp = self.inputs(v, xi, t, dt);
             self.last_inputs = Some(inp);

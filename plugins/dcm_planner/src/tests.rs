@@ -271,6 +271,30 @@ fn step_time_shrinks_at_most_at_the_shortening_rate() {
     assert!(close(t_limited, t_prev - k * dt, 1e-9), "limited: {t_limited} vs {t_prev} − {}", k * dt);
 }
 
+/// With `commit_horizon` h the step is kept once less than h of it is left: a DCM pushed 8 cm
+/// moves neither the landing point nor the landing time any more; earlier in the step it does.
+#[test]
+fn step_is_committed_inside_the_commit_horizon() {
+    let r = robot();
+    let (v, dt, h) = ([0.0, 0.0], 0.001, 0.05);
+    let mut pl = planner(&r, |p| p.commit_horizon = h);
+    pl.stance = Side::Left;
+    let committed = StepSolution::from_nominal(&pl.gait.nominal(v, Side::Left));
+    let t_step = committed.tau.ln() / pl.gait.omega;
+    let replan = |pl: &mut DcmPlanner, t: f64| {
+        pl.solution = committed;
+        pl.solution_valid = true;
+        let xi = undisturbed_xi(pl, v, t) + Vector3::new(0.08, 0.0, 0.0);
+        pl.plan_step(v, &xi, true, t, dt);
+        pl.solution
+    };
+    let inside = replan(&mut pl, t_step - 0.9 * h);
+    assert_eq!((inside.u, inside.tau), (committed.u, committed.tau), "inside the horizon");
+    let outside = replan(&mut pl, t_step - 1.1 * h);
+    assert!(outside.u[0] > committed.u[0] + 0.02, "outside the horizon the step moves: {:?} vs {:?}", outside.u, committed.u);
+    assert_eq!(pl.qp_failures, 0);
+}
+
 #[test]
 fn qp_rejects_non_finite_data() {
     let r = robot();
@@ -569,6 +593,8 @@ fn params_parse_with_defaults_and_reject_unknown_keys() {
     assert!(create("t_min = 0.6\n").is_err());
     let e = create("shortening_rate = -1.0\n").err().unwrap();
     assert!(e.to_string().contains("shortening_rate"), "{e}");
+    let e = create("commit_horizon = -0.01\n").err().unwrap();
+    assert!(e.to_string().contains("commit_horizon"), "{e}");
     let e = create("left_contact = \"nose\"\n").err().unwrap();
     assert!(e.to_string().contains("nose"), "{e}");
 }
@@ -621,7 +647,10 @@ fn walk_config_planner(robot: &Robot, adapt_timing: bool) -> DcmPlanner {
     let stages = config["stages"].as_array().unwrap();
     let planner = stages.iter().find(|s| s["plugin"].as_str() == Some("dcm_planner")).unwrap();
     let mut p: DcmPlannerParams = planner["params"].clone().try_into().unwrap();
+    // The LIPM's swing foot lands wherever and whenever planned: no touchdown to detect and
+    // nothing the commit horizon would protect.
     p.early_touchdown = false;
+    p.commit_horizon = 0.0;
     p.adapt_timing = adapt_timing;
     DcmPlanner::from_params(p, robot).unwrap()
 }
