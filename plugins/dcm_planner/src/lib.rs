@@ -433,6 +433,7 @@ impl DcmPlanner {
     }
 
     /// Solves this tick's QP, or falls back (counted).
+    ///
     /// Inside the commit horizon (less than `commit_horizon` of the planned step left) the
     /// solution is kept: the swing foot can no longer follow a landing point or time that moves.
     fn plan_step(&mut self, v: [f64; 2], xi: &Vector3<f64>, xi_ok: bool, t: f64, dt: f64) {
