@@ -85,15 +85,15 @@ fn check_one(path: &Path) -> Vec<String> {
     if !message.starts_with(&format!("error: {file}")) {
         problems.push(format!("the message does not start with the file name `{file}`"));
     }
-    if let Some(line) = e.line {
-        if !message.starts_with(&format!("error: {file}:{line}:")) {
-            problems.push(format!("the message does not point at line {line}"));
-        }
+    if let Some(line) = e.line
+        && !message.starts_with(&format!("error: {file}:{line}:"))
+    {
+        problems.push(format!("the message does not point at line {line}"));
     }
-    if let Some(key) = &e.key {
-        if !message.contains(&format!("key `{key}`")) {
-            problems.push(format!("the message does not name key `{key}`"));
-        }
+    if let Some(key) = &e.key
+        && !message.contains(&format!("key `{key}`"))
+    {
+        problems.push(format!("the message does not name key `{key}`"));
     }
     for f in &e.fragments {
         if !message.contains(f.as_str()) {

@@ -12,7 +12,7 @@ const JOINTS: [&str; 6] = ["left_hip_abduction", "left_hip_flexion", "left_knee"
 // The config's sinusoids.
 const AMPLITUDE: [f64; 6] = [0.2, 0.4, 0.5, 0.2, 0.4, 0.5];
 const FREQUENCY: [f64; 6] = [0.5, 1.0, 1.0, 0.5, 1.0, 1.0];
-const PHASE: [f64; 6] = [0.0, 0.0, 0.0, 3.14159, 3.14159, 3.14159];
+const PHASE: [f64; 6] = [0.0, 0.0, 0.0, std::f64::consts::PI, std::f64::consts::PI, std::f64::consts::PI];
 
 fn standing() -> Vec<f64> {
     let text = std::fs::read_to_string(root().join("robots/point_foot/robot.toml")).unwrap();
@@ -86,10 +86,10 @@ fn bridge_killed_mid_run_stops_the_controller_with_status_1() {
     let deadline = Instant::now() + Duration::from_secs(120);
     let bridge = loop {
         assert!(Instant::now() < deadline, "the run never started");
-        if std::fs::metadata(dir.join("telemetry.csv")).map(|m| m.len() > 200_000).unwrap_or(false) {
-            if let Some(pid) = bridge_pid(child.id()) {
-                break pid;
-            }
+        if std::fs::metadata(dir.join("telemetry.csv")).map(|m| m.len() > 200_000).unwrap_or(false)
+            && let Some(pid) = bridge_pid(child.id())
+        {
+            break pid;
         }
         std::thread::sleep(Duration::from_millis(50));
     };

@@ -4,7 +4,7 @@ use crate::Failure;
 use clap::Subcommand;
 use nalgebra::{DMatrix, DVector, Matrix6xX};
 use serde_json::{Value, json};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use stride_core::algorithms::*;
 use stride_core::model::{Data, JointKind};
 use stride_core::robot::{ContactGeometry, Robot};
@@ -64,7 +64,7 @@ fn list(v: &DVector<f64>) -> Value {
     json!(v.iter().copied().collect::<Vec<_>>())
 }
 
-fn inspect(path: &PathBuf, q: Option<String>, v: Option<String>, a: Option<String>, json_out: bool) -> Result<(), Failure> {
+fn inspect(path: &Path, q: Option<String>, v: Option<String>, a: Option<String>, json_out: bool) -> Result<(), Failure> {
     let robot = Robot::load(path).map_err(|e| Failure::BadInput(e.to_string()))?;
     let model = &robot.model;
     let q = match q {

@@ -242,7 +242,7 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
             });
         }
         if let Some(bar) = &progress
-            && controller.ticks % 100 == 0
+            && controller.ticks.is_multiple_of(100)
         {
             bar.set_position((state.stamp * 1000.0) as u64);
         }

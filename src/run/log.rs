@@ -133,7 +133,7 @@ pub fn spawn(
     let mut out = BufWriter::with_capacity(1 << 20, File::create(csv_path)?);
     writeln!(out, "{}", channels.csv.join(","))?;
     let mut telemetry = Telemetry::new(&channels.published);
-    Ok(std::thread::Builder::new().name("stride-telemetry".into()).spawn(move || {
+    std::thread::Builder::new().name("stride-telemetry".into()).spawn(move || {
         loop {
             match sink.recv_timeout(Duration::from_millis(20)) {
                 Ok(sample) => {
@@ -153,5 +153,5 @@ pub fn spawn(
         }
         out.flush()?;
         Ok(stats)
-    })?)
+    })
 }

@@ -206,6 +206,6 @@ pub fn load_plugin(path: &Path) -> Result<LoadedPlugin, PluginError> {
     // Rust-ABI signature declared by `export_plugin!` is the one we name.
     let manifest: libloading::Symbol<fn() -> PluginManifest> = unsafe { lib.get(manifest_symbol.as_bytes()) }
         .map_err(|_| PluginError::NotAPlugin { path: path.into(), symbol: manifest_symbol })?;
-    let manifest = catch_unwind(|| manifest()).map_err(|p| PluginError::Panicked { path: path.into(), what: "listing its stages", message: panic_message(&*p) })?;
+    let manifest = catch_unwind(*manifest).map_err(|p| PluginError::Panicked { path: path.into(), what: "listing its stages", message: panic_message(&*p) })?;
     Ok(LoadedPlugin { path: path.into(), record, manifest })
 }

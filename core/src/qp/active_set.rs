@@ -193,10 +193,10 @@ impl ActiveSetSolver {
     pub fn set_hint(&mut self, constraints: &[ConstraintRef]) {
         self.clear_hint();
         for &c in constraints {
-            if let Some(id) = self.encode(c) {
-                if id >= self.n_eq {
-                    self.hint[id] = true;
-                }
+            if let Some(id) = self.encode(c)
+                && id >= self.n_eq
+            {
+                self.hint[id] = true;
             }
         }
     }
@@ -215,10 +215,10 @@ impl ActiveSetSolver {
         }
         let k = id - self.n_eq;
         if k < 2 * self.n_ineq {
-            return if k % 2 == 0 { ConstraintRef::IneqLower(k / 2) } else { ConstraintRef::IneqUpper(k / 2) };
+            return if k.is_multiple_of(2) { ConstraintRef::IneqLower(k / 2) } else { ConstraintRef::IneqUpper(k / 2) };
         }
         let k = k - 2 * self.n_ineq;
-        if k % 2 == 0 { ConstraintRef::BoundLower(k / 2) } else { ConstraintRef::BoundUpper(k / 2) }
+        if k.is_multiple_of(2) { ConstraintRef::BoundLower(k / 2) } else { ConstraintRef::BoundUpper(k / 2) }
     }
 
     fn encode(&self, c: ConstraintRef) -> Option<usize> {

@@ -113,10 +113,10 @@ impl Controller {
         let tick = self.ticks;
         self.ticks += 1;
         self.last_time = state.stamp;
-        if !self.safe_mode {
-            if let Err(message) = safety::check_state(&self.robot, state) {
-                self.enter_safe_mode(Fault { tick, time_s: state.stamp, source: "state".into(), message });
-            }
+        if !self.safe_mode
+            && let Err(message) = safety::check_state(&self.robot, state)
+        {
+            self.enter_safe_mode(Fault { tick, time_s: state.stamp, source: "state".into(), message });
         }
         if !self.safe_mode {
             self.q.as_mut_slice().copy_from_slice(&state.q);
@@ -126,7 +126,7 @@ impl Controller {
             self.dynamics_timing.record(t_dyn);
             self.last_stage_ns[0] = t_dyn;
             for (k, slot) in self.stages.iter_mut().enumerate() {
-                if tick % slot.divider != 0 {
+                if !tick.is_multiple_of(slot.divider) {
                     self.last_stage_ns[k + 1] = 0;
                     continue;
                 }

@@ -179,10 +179,10 @@ impl StagePlugin for CentroidalBalance {
         if !(p.min_normal_force >= 0.0 && p.min_normal_force.is_finite() && f_max >= p.min_normal_force) {
             return Err(params.error(&key("min_normal_force"), "need 0 ≤ min_normal_force ≤ max_normal_force"));
         }
-        if let Some(i) = p.inertia {
-            if !i.iter().all(|x| *x > 0.0 && x.is_finite()) {
-                return Err(params.error(&key("inertia"), "inertia [ixx, iyy, izz] must be finite and > 0"));
-            }
+        if let Some(i) = p.inertia
+            && !i.iter().all(|x| *x > 0.0 && x.is_finite())
+        {
+            return Err(params.error(&key("inertia"), "inertia [ixx, iyy, izz] must be finite and > 0"));
         }
         let nc = robot.contacts.len();
         if nc == 0 {

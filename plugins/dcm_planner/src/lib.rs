@@ -443,13 +443,10 @@ impl DcmPlanner {
         if xi_ok {
             let inp = self.inputs(v, xi, t, dt);
             self.last_inputs = Some(inp);
-            match self.qp.solve(&inp) {
-                Ok(sol) => {
-                    self.solution = sol;
-                    self.solution_valid = true;
-                    return;
-                }
-                Err(_) => {}
+            if let Ok(sol) = self.qp.solve(&inp) {
+                self.solution = sol;
+                self.solution_valid = true;
+                return;
             }
         }
         self.qp_failures += 1;

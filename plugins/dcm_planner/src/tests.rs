@@ -381,10 +381,10 @@ fn lipm_run(
     let mut last_steps = 0;
     for k in 0..n {
         let time = k as f64 * dt;
-        if let Some((tp, dv)) = push_at {
-            if (time - tp).abs() < dt / 2.0 {
-                vc += dv;
-            }
+        if let Some((tp, dv)) = push_at
+            && (time - tp).abs() < dt / 2.0
+        {
+            vc += dv;
         }
         h.dynamics.data.com = c;
         h.dynamics.data.vcom = vc;

@@ -188,7 +188,7 @@ impl TaskPlugin for FramePositionTask {
                 let frame = robot.model.frame_id(f).ok_or_else(|| params.error(&format!("{}.frame", params.key), format!("unknown frame '{f}'")))?;
                 FrameSource::Frame { frame, target: p.target.map(Vector3::from), jac: Matrix6xX::zeros(robot.model.nv) }
             }
-            _ => return Err(params.error(&params.key.to_string(), "give exactly one of `contact` or `frame`")),
+            _ => return Err(params.error(params.key, "give exactly one of `contact` or `frame`")),
         };
         Ok(FramePositionTask { source, kp: p.kp, kd: p.kd })
     }
@@ -383,10 +383,10 @@ impl TaskPlugin for JointPostureTask {
             Some(n) => n.clone(),
             None => model.actuated_joint_names().map(str::to_string).collect(),
         };
-        if let Some(t) = &p.target {
-            if t.len() != names.len() || !t.iter().all(|x| x.is_finite()) {
-                return Err(params.error(&format!("{}.target", params.key), format!("needs {} finite values (one per joint)", names.len())));
-            }
+        if let Some(t) = &p.target
+            && (t.len() != names.len() || !t.iter().all(|x| x.is_finite()))
+        {
+            return Err(params.error(&format!("{}.target", params.key), format!("needs {} finite values (one per joint)", names.len())));
         }
         let mut rows = Vec::with_capacity(names.len());
         for (i, n) in names.iter().enumerate() {
