@@ -59,9 +59,11 @@ fn push_run(name: &str, at_s: f64, force: &str, impulse: f64, extra: &[&str]) ->
 }
 
 /// Step-timing adaptation is what recovers a 5 N·s forward push (50 N for
-/// 0.1 s at 6.10 s, a third into a step): the same push with
+/// 0.1 s at 6.10 s, two thirds into a step): the same push with
 /// `adapt_timing = false` fells the robot, which walks without it. (Pushes at
-/// 6.10 s: adapted timing recovers 7 N·s, fixed timing 3 N·s and falls at 4.)
+/// 6.10 s: adapted timing recovers 6 and 7 N·s and falls at 8; fixed timing
+/// recovers 2 and 4 N·s and falls at 3 and 5, so near its limit the outcome
+/// is fragile.)
 #[test]
 fn timing_adaptation_recovers_a_push_fixed_timing_does_not() {
     let mut recovered = Vec::new();
