@@ -173,8 +173,6 @@ pub struct Wbic {
     w_diag: DVector<f64>,
     w_contact: f64,
     contact_kd: f64,
-    /// Per contact: r_c = J_c q̈_cmd + J̇_c v + k_c J_c v (3).
-    rc: Vec<Vector3<f64>>,
     /// Weights of the moment of δ_f about the CoM (world x, y, z) and its row scratch.
     moment_weight: Vector3<f64>,
     moment_row: DVector<f64>,
@@ -279,7 +277,6 @@ impl StagePlugin for Wbic {
             w_diag,
             w_contact: p.contact_weight,
             contact_kd: p.contact_kd,
-            rc: vec![Vector3::zeros(); nc],
             moment_weight: p.moment_weight.into(),
             moment_row: DVector::zeros(3 * nc),
             qp_failures: 0,
@@ -382,7 +379,6 @@ impl Wbic {
                     }
                     r[a] = s;
                 }
-                self.rc[k] = r;
                 for i in 0..nrel {
                     let mut qi = 0.0;
                     for a in 0..3 {
