@@ -12,7 +12,9 @@ const JOINTS: [&str; 6] = ["left_hip_abduction", "left_hip_flexion", "left_knee"
 // The config's sinusoids.
 const AMPLITUDE: [f64; 6] = [0.2, 0.4, 0.5, 0.2, 0.4, 0.5];
 const FREQUENCY: [f64; 6] = [0.5, 1.0, 1.0, 0.5, 1.0, 1.0];
-const PHASE: [f64; 6] = [0.0, 0.0, 0.0, std::f64::consts::PI, std::f64::consts::PI, std::f64::consts::PI];
+// The config's literal 3.14159, not π: the test replays exactly what the config commands.
+#[allow(clippy::approx_constant)]
+const PHASE: [f64; 6] = [0.0, 0.0, 0.0, 3.14159, 3.14159, 3.14159];
 
 fn standing() -> Vec<f64> {
     let text = std::fs::read_to_string(root().join("robots/point_foot/robot.toml")).unwrap();

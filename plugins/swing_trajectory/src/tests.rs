@@ -220,7 +220,8 @@ fn qp_failure_keeps_previous_polynomial() {
     assert!((r.position - first.position).norm() < 1e-3);
     // an infeasible problem (foot far below the ground inside the clearance window)
     let pr = SwingProblem { p0: Vector3::new(0.0, 0.0, -5.0), elapsed: 0.14, ..problem() };
-    assert!(matches!(st.qp.solve(&pr, 0.0), Err(QpError::Infeasible { .. })), "{:?}", st.qp.solve(&pr, 0.0).map(|_| ()));
+    let infeasible = st.qp.solve(&pr, 0.0).map(|_| ());
+    assert!(matches!(infeasible, Err(QpError::Infeasible { .. })), "{infeasible:?}");
     // NaN measurement at lift-off with no previous plan: holds the target, no panic
     let mut st2 = SwingPolynomial::from_params(SwingParams::default(), &h.robot).unwrap();
     h.dynamics.contact_points[1].position = Vector3::new(f64::NAN, 0.0, 0.0);
