@@ -640,8 +640,8 @@ fn velocity_correction_integrates_the_tracking_error_and_is_bounded() {
 }
 
 /// The planner's parameters in `configs/point_foot_walk.toml` (the seed scenario), early touchdown
-/// off (the LIPM's feet land when planned).
-fn walk_config_planner(robot: &Robot, adapt_timing: bool) -> DcmPlanner {
+/// off (the LIPM's feet land when planned), then `edit`.
+fn walk_config_planner(robot: &Robot, adapt_timing: bool, edit: impl Fn(&mut DcmPlannerParams)) -> DcmPlanner {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs/point_foot_walk.toml");
     let config: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
     let stages = config["stages"].as_array().unwrap();
@@ -652,24 +652,44 @@ fn walk_config_planner(robot: &Robot, adapt_timing: bool) -> DcmPlanner {
     p.early_touchdown = false;
     p.commit_horizon = 0.0;
     p.adapt_timing = adapt_timing;
+    edit(&mut p);
     DcmPlanner::from_params(p, robot).unwrap()
 }
 
+/// Push directions of [`lipm_largest_push`], as `stride bench push` names them: in the heading
+/// frame of the pushed step, the sideways ones relative to its stance foot.
+#[derive(Clone, Copy, Debug)]
+enum PushDirection {
+    Sagittal,
+    TowardsStance,
+    AwayFromStance,
+}
+
 /// The largest push the planner recovers on the LIPM, walking at 1.0 m/s with the walk config's
-/// gait bounds: an instantaneous CoM velocity change `Δv·direction` at `after_touchdown` seconds
-/// into the first step after 5.9 s, bisected to 0.025 m/s. Recovered: 3 s later it walks at the
-/// commanded velocity again (±0.3 m/s forward, < 0.2 m/s sideways, over its last four steps).
-fn lipm_largest_push(adapt_timing: bool, direction: Vector3<f64>, after_touchdown: f64) -> f64 {
+/// gait bounds (changed by `edit`): an instantaneous CoM velocity change of `Δv` along `direction`
+/// at `after_touchdown` seconds into the first step after 5.9 s, bisected to 0.025 m/s.
+/// Recovered: 3 s later it walks at the commanded velocity again (±0.3 m/s forward, < 0.2 m/s
+/// sideways, over its last four steps). The sideways direction follows that step's stance foot,
+/// which is not always the same foot with and without timing adaptation.
+fn lipm_largest_push(adapt_timing: bool, direction: PushDirection, after_touchdown: f64, edit: impl Fn(&mut DcmPlannerParams) + Copy) -> f64 {
     let op = |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else if t < 1.5 { Phase::StepInPlace } else { Phase::Walk }, velocity: [1.0, 0.0, 0.0] };
     let run = |push: Option<(f64, Vector3<f64>)>, seconds: f64| {
         let mut h = Harness::new();
-        let mut pl = walk_config_planner(&h.robot, adapt_timing);
-        lipm_run(&mut h, &mut pl, seconds, op, push, true).0
+        let mut pl = walk_config_planner(&h.robot, adapt_timing, edit);
+        let log = lipm_run(&mut h, &mut pl, seconds, op, push, true).0;
+        (log, pl.stance)
     };
-    let touchdown = run(None, 6.5).iter().map(|s| s.0).find(|t| *t > 5.9).unwrap();
+    let touchdown = run(None, 6.5).0.iter().map(|s| s.0).find(|t| *t > 5.9).unwrap();
     let at = touchdown + after_touchdown;
+    // Away from the stance foot is towards the swing side: +y on right stance (σ = −1).
+    let away = -run(None, at).1.sigma() * Vector3::y();
+    let unit = match direction {
+        PushDirection::Sagittal => Vector3::x(),
+        PushDirection::TowardsStance => -away,
+        PushDirection::AwayFromStance => away,
+    };
     let recovers = |dv: f64| {
-        let log = run(Some((at, direction * dv)), at + 3.0);
+        let log = run(Some((at, unit * dv)), at + 3.0).0;
         let ((ta, ca), (tb, cb)) = (log[log.len() - 5], log[log.len() - 1]);
         let v = (cb - ca) / (tb - ta);
         (v.x - 1.0).abs() < 0.3 && v.y.abs() < 0.2
@@ -683,20 +703,46 @@ fn lipm_largest_push(adapt_timing: bool, direction: Vector3<f64>, after_touchdow
     lo
 }
 
+/// Mean largest recovered push, adapted and fixed timing, over `stride bench push`'s four phases
+/// of a step (0.02, 0.08, 0.14 and 0.20 s after touchdown), compared as the bench compares.
+fn lipm_mean_largest_push(direction: PushDirection, edit: impl Fn(&mut DcmPlannerParams) + Copy) -> (f64, f64) {
+    let (mut adapted, mut fixed) = (0.0, 0.0);
+    for after_touchdown in [0.02, 0.08, 0.14, 0.2] {
+        let (a, f) = (lipm_largest_push(true, direction, after_touchdown, edit), lipm_largest_push(false, direction, after_touchdown, edit));
+        eprintln!("{direction:?}, {after_touchdown:.2} s after touchdown: largest recovered Δv {a:.3} m/s adapted, {f:.3} m/s fixed");
+        assert!(f > 0.1, "{direction:?}: fixed timing recovers a push too ({f})");
+        (adapted, fixed) = (adapted + a / 4.0, fixed + f / 4.0);
+    }
+    eprintln!("{direction:?}: mean {adapted:.3} / {fixed:.3} m/s, ratio {:.2}", adapted / fixed);
+    (adapted, fixed)
+}
+
 /// Khadiv et al. 2016 (and T-RO 2020, Sec. VII): adapting the step time as well as the location
 /// enlarges the pushes a walk recovers from. On the LIPM (no execution error: the theory's bound
-/// for `stride bench push`), with the walk config's gait bounds, 0.08 s after a touchdown. The
-/// gain is set by how far the step can be shortened: from T_nom = (T_min + T_nom_max)/2 = 0.25 s down to
-/// the config's T_min = 0.15 s. Measured: 2.85× sagittal, 1.90× and 1.89× sideways (with
-/// T_min = 0.2: 2.4×, 1.6×, 1.5×).
+/// for `stride bench push`), with the walk config's gait bounds. The gain is set by how far a
+/// step can be shortened, from T_nom = (T_min + T_nom_max)/2 = 0.25 s down to T_min = 0.15 s.
+/// The DCM error a push leaves grows as e^{ω₀t} until the next step, whose location bounds cap
+/// what it can absorb; a step taken T_nom − T_min earlier meets an error e^{ω₀(T_nom − T_min)}
+/// = e^{3.8 · 0.1} ≈ 1.5× smaller, which is about the sideways gain. Measured (means over the
+/// four phases, adapted / fixed): 2.51× sagittal, 1.67× towards the stance foot, 1.67× away.
 #[test]
 fn lipm_timing_adaptation_enlarges_the_recoverable_push() {
-    // Sideways both ways: towards the stance foot and away from it.
-    for (name, direction, least_ratio) in [("sagittal", Vector3::x(), 2.5), ("left", Vector3::y(), 1.7), ("right", -Vector3::y(), 1.7)] {
-        let adapted = lipm_largest_push(true, direction, 0.08);
-        let fixed = lipm_largest_push(false, direction, 0.08);
-        eprintln!("{name}: largest recovered Δv {adapted:.3} m/s adapted, {fixed:.3} m/s fixed, ratio {:.2}", adapted / fixed);
-        assert!(fixed > 0.1, "{name}: fixed timing recovers a push too ({fixed})");
-        assert!(adapted >= least_ratio * fixed, "{name}: adapted {adapted} < {least_ratio} × fixed {fixed}");
+    for (direction, least_ratio) in [(PushDirection::Sagittal, 2.3), (PushDirection::TowardsStance, 1.5), (PushDirection::AwayFromStance, 1.5)] {
+        let (adapted, fixed) = lipm_mean_largest_push(direction, |_| {});
+        assert!(adapted >= least_ratio * fixed, "{direction:?}: adapted {adapted} < {least_ratio} × fixed {fixed}");
+    }
+}
+
+/// The same with the seed's own timing window, B_u³ = T_max (`t_nom_max = t_max` = 0.5 s, so
+/// T_nom = 0.325 s at 1.0 m/s): twice the push in every direction, as the issue asks. Measured:
+/// 5.73× sagittal, 2.20× towards the stance foot, 2.26× away: adapted timing recovers 3–13 %
+/// less than with T_nom = 0.25 s, fixed timing 28–58 % less. (The robot, walking this slower
+/// gait, recovers far less with either timing: see the README's push section.)
+#[test]
+fn lipm_timing_adaptation_doubles_the_recoverable_push_with_the_seeds_timing_window() {
+    let seed_window = |p: &mut DcmPlannerParams| p.t_nom_max = p.t_max;
+    for direction in [PushDirection::Sagittal, PushDirection::TowardsStance, PushDirection::AwayFromStance] {
+        let (adapted, fixed) = lipm_mean_largest_push(direction, seed_window);
+        assert!(adapted >= 2.0 * fixed, "{direction:?}: adapted {adapted} < 2 × fixed {fixed}");
     }
 }
