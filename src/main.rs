@@ -124,9 +124,13 @@ enum BenchCommand {
         /// Override a config value in every trial (TOML syntax), as `stride run --set`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
-        /// Rows swept in parallel (default: the number of CPUs).
+        /// Sweeps run in parallel (default: the number of CPUs).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Sweeps per row, each with the push turned by ±0.01 rad and started ±1 ms off (up to 5);
+        /// the row reports the mean of their limits, less a matter of luck than one sweep's.
+        #[arg(long, default_value_t = 1)]
+        variants: usize,
     },
 }
 
@@ -145,9 +149,9 @@ fn main() -> ExitCode {
         Command::Robot(cmd) => commands::robot::run(cmd),
         Command::Check { configs, overrides } => commands::check::run(&configs, &overrides),
         Command::Plugins { paths } => commands::plugins::run(&paths),
-        Command::Bench(BenchCommand::Push { config, out, at, offsets, push_duration, force_step, max_force, settle, overrides, jobs }) => {
+        Command::Bench(BenchCommand::Push { config, out, at, offsets, push_duration, force_step, max_force, settle, overrides, jobs, variants }) => {
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-            commands::bench::push(commands::bench::PushBenchOptions { config, out, at_s: at, offsets, duration_s: push_duration, force_step, max_force, settle_s: settle, overrides, jobs })
+            commands::bench::push(commands::bench::PushBenchOptions { config, out, at_s: at, offsets, duration_s: push_duration, force_step, max_force, settle_s: settle, overrides, jobs, variants })
         }
         Command::Monitor { robot, connect, key_prefix, once, window, timeout } => commands::monitor::monitor(commands::monitor::MonitorOptions {
             robot,

@@ -26,14 +26,23 @@ pub struct PushBenchOptions {
     pub settle_s: f64,
     /// `--set KEY=VALUE` overrides passed to every trial.
     pub overrides: Vec<String>,
-    /// Rows (direction × phase × adapt_timing) swept at once.
+    /// Sweeps (direction × phase × adapt_timing × variant) run at once.
     pub jobs: usize,
+    /// Sweeps per row, each with the push slightly perturbed (the first `variants` of
+    /// [`PERTURBATIONS`]); the row reports the mean of their limits.
+    pub variants: usize,
 }
+
+/// The perturbations of a row's repeated sweeps: the push's heading turned by `.0` [rad] and its
+/// start moved by `.1` [s]. Near a row's limit, walking is chaotic: 11 N·s towards the stance foot
+/// was recovered pushed at a heading of −0.0054 rad and felled the robot at −0.005 rad, so one
+/// sweep's first fall is early or late by luck, and the mean over a few perturbed ones less so.
+pub const PERTURBATIONS: [(f64, f64); 5] = [(0.0, 0.0), (0.01, 0.001), (-0.01, -0.001), (0.01, -0.001), (-0.01, 0.001)];
 
 /// Push directions, in the heading frame of the pushed step. A sideways push towards the stance
 /// foot asks for a narrower next step (bounded by `w_min`: the legs must not cross); one away from
 /// it, for a wider one (bounded by `w_max`).
-#[derive(Clone, Copy, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
 enum Direction {
     Sagittal,
@@ -52,9 +61,10 @@ impl Direction {
         }
     }
 
-    /// Unit force in the world frame for a step walking towards `step.yaw` on the left (`left_stance`) or right foot.
-    fn unit(self, step: &Touchdown) -> [f64; 3] {
-        let (s, c) = step.yaw.sin_cos();
+    /// Unit force in the world frame for a step walking towards `step.yaw` on the left
+    /// (`left_stance`) or right foot, turned by `yaw_offset` [rad].
+    fn unit(self, step: &Touchdown, yaw_offset: f64) -> [f64; 3] {
+        let (s, c) = (step.yaw + yaw_offset).sin_cos();
         let left = [-s, c, 0.0];
         let towards = if step.left_stance { 1.0 } else { -1.0 };
         match self {
@@ -65,19 +75,41 @@ impl Direction {
     }
 }
 
-#[derive(Serialize)]
+#[derive(Debug, PartialEq, Serialize)]
 struct Row {
     direction: Direction,
     adapt_timing: bool,
     /// Push start after the touchdown [s], and in the run [s].
     after_touchdown_s: f64,
     push_at_s: f64,
-    /// Largest recovered impulse [N·s], every smaller step recovered too (a lower bound when `at_limit`).
+    /// Largest recovered impulse [N·s], every smaller step recovered too (a lower bound when
+    /// `at_limit`): the mean over the row's perturbed sweeps, each one's in `variant_impulses_ns`.
     max_impulse_ns: f64,
+    variant_impulses_ns: Vec<f64>,
+    /// Every sweep recovered the largest force tried.
     at_limit: bool,
     /// Whether the walk without a push survived the same window.
     unpushed_survives: bool,
+    /// Trials run, over all sweeps.
     trials: usize,
+}
+
+impl Row {
+    /// The row of `sweeps` (one per perturbation) of pushes lasting `duration_s`.
+    fn new(direction: Direction, adapt_timing: bool, after_touchdown_s: f64, push_at_s: f64, unpushed_survives: bool, sweeps: &[Sweep], duration_s: f64) -> Row {
+        let variant_impulses_ns: Vec<f64> = sweeps.iter().map(|s| s.max_force * duration_s).collect();
+        Row {
+            direction,
+            adapt_timing,
+            after_touchdown_s,
+            push_at_s,
+            max_impulse_ns: variant_impulses_ns.iter().sum::<f64>() / variant_impulses_ns.len().max(1) as f64,
+            variant_impulses_ns,
+            at_limit: !sweeps.is_empty() && sweeps.iter().all(|s| s.at_limit),
+            unpushed_survives,
+            trials: sweeps.iter().map(|s| s.trials).sum(),
+        }
+    }
 }
 
 /// The step that is pushed, found in the unpushed reference run's telemetry.
@@ -167,7 +199,8 @@ fn reference(o: &PushBenchOptions, planner: usize, adapt: bool) -> Result<(bool,
     Ok((survives?, step?))
 }
 
-/// What one row's sweep found.
+/// What one sweep found.
+#[derive(Clone, Copy)]
 struct Sweep {
     /// Largest force recovered from, every smaller step recovered too [N].
     max_force: f64,
@@ -176,7 +209,7 @@ struct Sweep {
     trials: usize,
 }
 
-/// One row: pushes of `o.force_step`, 2·`o.force_step`, … up to `o.max_force` at `at`, until the
+/// One sweep: pushes of `o.force_step`, 2·`o.force_step`, … up to `o.max_force` at `at`, until the
 /// first fall (walking is chaotic, so recoverability is not monotone in the impulse and a
 /// bisection would report a lucky value). Trial folders are `<out>/<tag>-NN`, removed after use.
 fn sweep(o: &PushBenchOptions, planner: usize, adapt: bool, unit: [f64; 3], at: f64, tag: &str) -> Result<Sweep, Failure> {
@@ -223,6 +256,9 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     if !(o.force_step > 0.0 && o.force_step.is_finite() && o.max_force >= o.force_step && o.max_force.is_finite() && o.duration_s > 0.0) {
         return Err(Failure::BadInput(format!("need 0 < --force-step ≤ --max-force and --push-duration > 0 (got {}, {}, {})", o.force_step, o.max_force, o.duration_s)));
     }
+    if !(1..=PERTURBATIONS.len()).contains(&o.variants) {
+        return Err(Failure::BadInput(format!("--variants is how many perturbed sweeps a row has, 1 to {} (got {})", PERTURBATIONS.len(), o.variants)));
+    }
     if o.offsets.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
         return Err(Failure::BadInput(format!("--offsets are times after a touchdown, ≥ 0 s (got {:?})", o.offsets)));
     }
@@ -233,24 +269,32 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     for (adapt, (survives, step)) in [true, false].iter().zip(&references) {
         eprintln!("adapt_timing {adapt:>5}: pushed step begins at {:.3} s on the {} foot, heading {:.3} rad; the unpushed walk {}", step.time, if step.left_stance { "left" } else { "right" }, step.yaw, if *survives { "survives" } else { "falls" });
     }
-    let mut jobs = Vec::new();
+    let mut rows = Vec::new();
     for direction in Direction::ALL {
         for &offset in &o.offsets {
             for (adapt, reference) in [true, false].into_iter().zip(&references) {
-                jobs.push((direction, offset, adapt, *reference));
+                rows.push((direction, offset, adapt, *reference));
             }
         }
     }
-    let rows = parallel(jobs.len(), o.jobs, |i| {
-        let (direction, offset, adapt, (survives, step)) = jobs[i];
-        let at = step.time + offset;
-        let sw = if survives { sweep(&o, planner, adapt, direction.unit(&step), at, &format!("row{i:02}"))? } else { Sweep { max_force: 0.0, at_limit: false, trials: 0 } };
-        let row = Row { direction, adapt_timing: adapt, after_touchdown_s: offset, push_at_s: at, max_impulse_ns: sw.max_force * o.duration_s, at_limit: sw.at_limit, unpushed_survives: survives, trials: sw.trials };
-        eprintln!("{} +{offset:.2} s, adapt_timing {adapt:>5}: {:.1} N·s{}{}", direction.label(), row.max_impulse_ns, if row.at_limit { " (limit)" } else { "" }, if survives { "" } else { " (falls without a push)" });
-        Ok(row)
+    // One job per sweep, row-major, so that the workers share out the variants of a row too.
+    let sweeps = parallel(rows.len() * o.variants, o.jobs, |i| {
+        let (direction, offset, adapt, (survives, step)) = rows[i / o.variants];
+        let (yaw_offset, time_offset) = PERTURBATIONS[i % o.variants];
+        if !survives {
+            return Ok(Sweep { max_force: 0.0, at_limit: false, trials: 0 });
+        }
+        let sw = sweep(&o, planner, adapt, direction.unit(&step, yaw_offset), step.time + offset + time_offset, &format!("sweep{i:03}"))?;
+        eprintln!("{} +{offset:.2} s, adapt_timing {adapt:>5}, variant {}: {:.1} N·s{}", direction.label(), i % o.variants, sw.max_force * o.duration_s, if sw.at_limit { " (limit)" } else { "" });
+        Ok(sw)
     })
     .into_iter()
-    .collect::<Result<Vec<Row>, Failure>>()?;
+    .collect::<Result<Vec<Sweep>, Failure>>()?;
+    let rows: Vec<Row> = rows
+        .iter()
+        .zip(sweeps.chunks(o.variants))
+        .map(|(&(direction, offset, adapt, (survives, step)), sw)| Row::new(direction, adapt, offset, step.time + offset, survives, sw, o.duration_s))
+        .collect();
     let table = report(&rows);
     std::fs::write(o.out.join("push_sweep.md"), &table).map_err(|e| Failure::Failed(e.to_string()))?;
     std::fs::write(o.out.join("push_sweep.json"), serde_json::to_string_pretty(&rows).expect("json")).map_err(|e| Failure::Failed(e.to_string()))?;
@@ -264,7 +308,8 @@ fn report(rows: &[Row]) -> String {
     let mut table = String::from("| direction | push after touchdown [s] | adapt_timing | push at [s] | max recovered impulse [N·s] | walk without a push | trials |\n|---|---|---|---|---|---|---|\n");
     for r in rows {
         let unpushed = if r.unpushed_survives { "survives" } else { "falls" };
-        table += &format!("| {} | {:.2} | {} | {:.3} | {:.1}{} | {unpushed} | {} |\n", r.direction.label(), r.after_touchdown_s, r.adapt_timing, r.push_at_s, r.max_impulse_ns, if r.at_limit { "+" } else { "" }, r.trials);
+        let variants = if r.variant_impulses_ns.len() > 1 { format!(" ({})", r.variant_impulses_ns.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(", ")) } else { String::new() };
+        table += &format!("| {} | {:.2} | {} | {:.3} | {:.1}{}{variants} | {unpushed} | {} |\n", r.direction.label(), r.after_touchdown_s, r.adapt_timing, r.push_at_s, r.max_impulse_ns, if r.at_limit { "+" } else { "" }, r.trials);
     }
     let ratio = |on: f64, off: f64| if off > 0.0 { format!("{:.2}", on / off) } else { "undefined (fixed timing recovers nothing)".to_string() };
     for direction in Direction::ALL {
@@ -284,4 +329,37 @@ fn report(rows: &[Row]) -> String {
         );
     }
     table
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_row_is_the_mean_of_its_perturbed_sweeps() {
+        let sweeps = [Sweep { max_force: 110.0, at_limit: false, trials: 12 }, Sweep { max_force: 80.0, at_limit: false, trials: 9 }, Sweep { max_force: 200.0, at_limit: true, trials: 20 }];
+        let row = Row::new(Direction::AwayFromStance, true, 0.02, 6.04, true, &sweeps, 0.1);
+        assert!((row.max_impulse_ns - 13.0).abs() < 1e-12, "{row:?}");
+        assert_eq!(row.variant_impulses_ns.len(), 3);
+        assert!((row.variant_impulses_ns[1] - 8.0).abs() < 1e-12);
+        assert!(!row.at_limit, "one sweep at the limit is not the row at the limit");
+        assert_eq!(row.trials, 41);
+        let limited = Row::new(Direction::Sagittal, false, 0.02, 6.04, true, &sweeps[2..], 0.1);
+        assert!(limited.at_limit && (limited.max_impulse_ns - 20.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn perturbed_pushes_turn_the_unit_force_about_z() {
+        let step = Touchdown { time: 6.0, left_stance: false, yaw: 0.3 };
+        for direction in Direction::ALL {
+            let (u0, u1) = (direction.unit(&step, 0.0), direction.unit(&step, PERTURBATIONS[1].0));
+            let dot: f64 = (0..3).map(|i| u0[i] * u1[i]).sum();
+            let cross_z = u0[0] * u1[1] - u0[1] * u1[0];
+            assert!((dot - 0.01f64.cos()).abs() < 1e-12 && (cross_z - 0.01f64.sin()).abs() < 1e-12, "{u0:?} {u1:?}");
+        }
+        // Away from the right stance foot is towards the walker's left.
+        let away = Direction::AwayFromStance.unit(&step, 0.0);
+        assert!((away[0] + 0.3f64.sin()).abs() < 1e-12 && (away[1] - 0.3f64.cos()).abs() < 1e-12, "{away:?}");
+        assert_eq!(PERTURBATIONS[0], (0.0, 0.0), "one sweep is the unperturbed one");
+    }
 }
