@@ -37,7 +37,7 @@ pub struct PushBenchOptions {
 /// start moved by `.1` [s]. Near a row's limit, walking is chaotic: 11 N·s towards the stance foot
 /// was recovered pushed at a heading of −0.0054 rad and felled the robot at −0.005 rad, so one
 /// sweep's first fall is early or late by luck, and the mean over a few perturbed ones less so.
-pub const PERTURBATIONS: [(f64, f64); 5] = [(0.0, 0.0), (0.01, 0.001), (-0.01, -0.001), (0.01, -0.001), (-0.01, 0.001)];
+const PERTURBATIONS: [(f64, f64); 5] = [(0.0, 0.0), (0.01, 0.001), (-0.01, -0.001), (0.01, -0.001), (-0.01, 0.001)];
 
 /// Push directions, in the heading frame of the pushed step. A sideways push towards the stance
 /// foot asks for a narrower next step (bounded by `w_min`: the legs must not cross); one away from

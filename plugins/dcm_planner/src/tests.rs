@@ -665,31 +665,42 @@ enum PushDirection {
     AwayFromStance,
 }
 
-/// The largest push the planner recovers on the LIPM, walking at 1.0 m/s with the walk config's
-/// gait bounds (changed by `edit`): an instantaneous CoM velocity change of `Δv` along `direction`
-/// at `after_touchdown` seconds into the first step after 5.9 s, bisected to 0.025 m/s.
-/// Recovered: 3 s later it walks at the commanded velocity again (±0.3 m/s forward, < 0.2 m/s
-/// sideways, over its last four steps). The sideways direction follows that step's stance foot,
-/// which is not always the same foot with and without timing adaptation.
-fn lipm_largest_push(adapt_timing: bool, direction: PushDirection, after_touchdown: f64, edit: impl Fn(&mut DcmPlannerParams) + Copy) -> f64 {
+/// The LIPM walking at 1.0 m/s with the walk config's gait bounds (changed by `edit`) for
+/// `seconds`, pushed by `push` (time, CoM velocity change): the log of [`lipm_run`] and the
+/// stance foot at the end.
+fn lipm_walk(adapt_timing: bool, edit: impl Fn(&mut DcmPlannerParams), push: Option<(f64, Vector3<f64>)>, seconds: f64) -> (Vec<(f64, Vector3<f64>)>, Side) {
     let op = |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else if t < 1.5 { Phase::StepInPlace } else { Phase::Walk }, velocity: [1.0, 0.0, 0.0] };
-    let run = |push: Option<(f64, Vector3<f64>)>, seconds: f64| {
-        let mut h = Harness::new();
-        let mut pl = walk_config_planner(&h.robot, adapt_timing, edit);
-        let log = lipm_run(&mut h, &mut pl, seconds, op, push, true).0;
-        (log, pl.stance)
-    };
-    let touchdown = run(None, 6.5).0.iter().map(|s| s.0).find(|t| *t > 5.9).unwrap();
+    let mut h = Harness::new();
+    let mut pl = walk_config_planner(&h.robot, adapt_timing, edit);
+    let log = lipm_run(&mut h, &mut pl, seconds, op, push, true).0;
+    (log, pl.stance)
+}
+
+/// The step [`lipm_largest_push`] pushes, in the unpushed walk: the first to begin after 5.9 s,
+/// its touchdown time and stance foot (as `stride bench push` finds its pushed step).
+fn lipm_pushed_step(adapt_timing: bool, edit: impl Fn(&mut DcmPlannerParams) + Copy) -> (f64, Side) {
+    let touchdown = lipm_walk(adapt_timing, edit, None, 6.5).0.iter().map(|s| s.0).find(|t| *t > 5.9).unwrap();
+    (touchdown, lipm_walk(adapt_timing, edit, None, touchdown + 0.001).1)
+}
+
+/// The largest push the planner recovers on the LIPM: an instantaneous CoM velocity change of
+/// `Δv` along `direction` at `after_touchdown` seconds into the pushed step (`step`, from
+/// [`lipm_pushed_step`]), bisected to 0.025 m/s. Recovered: 3 s later it walks at the commanded
+/// velocity again (±0.3 m/s forward, < 0.2 m/s sideways, over its last four steps). The sideways
+/// direction follows that step's stance foot, which is not always the same foot with and
+/// without timing adaptation.
+fn lipm_largest_push(adapt_timing: bool, step: (f64, Side), direction: PushDirection, after_touchdown: f64, edit: impl Fn(&mut DcmPlannerParams) + Copy) -> f64 {
+    let (touchdown, stance) = step;
     let at = touchdown + after_touchdown;
     // Away from the stance foot is towards the swing side: +y on right stance (σ = −1).
-    let away = -run(None, at).1.sigma() * Vector3::y();
+    let away = -stance.sigma() * Vector3::y();
     let unit = match direction {
         PushDirection::Sagittal => Vector3::x(),
         PushDirection::TowardsStance => -away,
         PushDirection::AwayFromStance => away,
     };
     let recovers = |dv: f64| {
-        let log = run(Some((at, unit * dv)), at + 3.0).0;
+        let log = lipm_walk(adapt_timing, edit, Some((at, unit * dv)), at + 3.0).0;
         let ((ta, ca), (tb, cb)) = (log[log.len() - 5], log[log.len() - 1]);
         let v = (cb - ca) / (tb - ta);
         (v.x - 1.0).abs() < 0.3 && v.y.abs() < 0.2
@@ -706,9 +717,11 @@ fn lipm_largest_push(adapt_timing: bool, direction: PushDirection, after_touchdo
 /// Mean largest recovered push, adapted and fixed timing, over `stride bench push`'s four phases
 /// of a step (0.02, 0.08, 0.14 and 0.20 s after touchdown), compared as the bench compares.
 fn lipm_mean_largest_push(direction: PushDirection, edit: impl Fn(&mut DcmPlannerParams) + Copy) -> (f64, f64) {
+    let (adapted_step, fixed_step) = (lipm_pushed_step(true, edit), lipm_pushed_step(false, edit));
     let (mut adapted, mut fixed) = (0.0, 0.0);
     for after_touchdown in [0.02, 0.08, 0.14, 0.2] {
-        let (a, f) = (lipm_largest_push(true, direction, after_touchdown, edit), lipm_largest_push(false, direction, after_touchdown, edit));
+        let a = lipm_largest_push(true, adapted_step, direction, after_touchdown, edit);
+        let f = lipm_largest_push(false, fixed_step, direction, after_touchdown, edit);
         eprintln!("{direction:?}, {after_touchdown:.2} s after touchdown: largest recovered Δv {a:.3} m/s adapted, {f:.3} m/s fixed");
         assert!(f > 0.1, "{direction:?}: fixed timing recovers a push too ({f})");
         (adapted, fixed) = (adapted + a / 4.0, fixed + f / 4.0);
