@@ -149,25 +149,53 @@ fn main() -> ExitCode {
         Command::Robot(cmd) => commands::robot::run(cmd),
         Command::Check { configs, overrides } => commands::check::run(&configs, &overrides),
         Command::Plugins { paths } => commands::plugins::run(&paths),
-        Command::Bench(BenchCommand::Push { config, out, at, offsets, push_duration, force_step, max_force, settle, overrides, jobs, variants }) => {
+        Command::Bench(BenchCommand::Push {
+            config,
+            out,
+            at,
+            offsets,
+            push_duration,
+            force_step,
+            max_force,
+            settle,
+            overrides,
+            jobs,
+            variants,
+        }) => {
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-            commands::bench::push(commands::bench::PushBenchOptions { config, out, at_s: at, offsets, duration_s: push_duration, force_step, max_force, settle_s: settle, overrides, jobs, variants })
+            commands::bench::push(commands::bench::PushBenchOptions {
+                config,
+                out,
+                at_s: at,
+                offsets,
+                duration_s: push_duration,
+                force_step,
+                max_force,
+                settle_s: settle,
+                overrides,
+                jobs,
+                variants,
+            })
         }
-        Command::Monitor { robot, connect, key_prefix, once, window, timeout } => commands::monitor::monitor(commands::monitor::MonitorOptions {
-            robot,
-            connect,
-            key_prefix,
-            once,
-            window: std::time::Duration::from_secs_f64(window.max(0.0)),
-            timeout: std::time::Duration::from_secs_f64(timeout.max(0.1)),
-        }),
-        Command::CmdVel { vx, vy, yaw_rate, robot, connect, key_prefix, hold } => commands::monitor::cmd_vel(commands::monitor::CmdVelOptions {
-            velocity: [vx, vy, yaw_rate],
-            robot,
-            connect,
-            key_prefix,
-            hold: std::time::Duration::from_secs_f64(hold.max(0.0)),
-        }),
+        Command::Monitor { robot, connect, key_prefix, once, window, timeout } => {
+            commands::monitor::monitor(commands::monitor::MonitorOptions {
+                robot,
+                connect,
+                key_prefix,
+                once,
+                window: std::time::Duration::from_secs_f64(window.max(0.0)),
+                timeout: std::time::Duration::from_secs_f64(timeout.max(0.1)),
+            })
+        }
+        Command::CmdVel { vx, vy, yaw_rate, robot, connect, key_prefix, hold } => {
+            commands::monitor::cmd_vel(commands::monitor::CmdVelOptions {
+                velocity: [vx, vy, yaw_rate],
+                robot,
+                connect,
+                key_prefix,
+                hold: std::time::Duration::from_secs_f64(hold.max(0.0)),
+            })
+        }
         Command::Run { config, overrides, duration, realtime, viewer, out, quiet } => {
             commands::run::run(commands::run::RunOptions { config, overrides, duration, realtime, viewer, out, quiet })
         }

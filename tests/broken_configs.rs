@@ -75,7 +75,8 @@ fn check_one(path: &Path) -> Vec<String> {
     }
     let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
     if errors.len() != 1 || stderr.lines().count() != 1 {
-        problems.push(format!("expected exactly one line, `error: …`, on stderr, got {} lines", stderr.lines().count()));
+        problems
+            .push(format!("expected exactly one line, `error: …`, on stderr, got {} lines", stderr.lines().count()));
     }
     if !stdout.trim().is_empty() {
         problems.push(format!("unexpected stdout: {stdout}"));
@@ -117,7 +118,13 @@ fn every_broken_config_is_one_clear_located_error() {
             (!problems.is_empty()).then(|| format!("{}:\n    {}", p.display(), problems.join("\n    ")))
         })
         .collect();
-    assert!(failures.is_empty(), "{} of {} broken configs are not reported as expected:\n{}", failures.len(), files.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {} broken configs are not reported as expected:\n{}",
+        failures.len(),
+        files.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]
@@ -145,10 +152,19 @@ fn the_corpus_covers_every_kind_of_mistake() {
 /// The corpus files are broken on purpose; the shipped configs are not.
 #[test]
 fn shipped_configs_pass_check() {
-    let mut configs: Vec<PathBuf> =
-        std::fs::read_dir(root().join("configs")).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut configs: Vec<PathBuf> = std::fs::read_dir(root().join("configs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     configs.sort();
     assert!(!configs.is_empty());
-    let out = Command::new(env!("CARGO_BIN_EXE_stride")).current_dir(root()).arg("check").args(&configs).env_remove("STRIDE_PLUGIN_PATH").output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_stride"))
+        .current_dir(root())
+        .arg("check")
+        .args(&configs)
+        .env_remove("STRIDE_PLUGIN_PATH")
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }

@@ -33,15 +33,26 @@ fn assert_close(what: &str, got: &Value, want: &Value) {
 #[test]
 fn json_matches_pinocchio_at_fixture_states() {
     for robot in ["point_foot", "wheel_legged_humanoid"] {
-        let fixture: Value = serde_json::from_str(&std::fs::read_to_string(root().join(format!("tests/fixtures/{robot}.json"))).unwrap()).unwrap();
+        let fixture: Value = serde_json::from_str(
+            &std::fs::read_to_string(root().join(format!("tests/fixtures/{robot}.json"))).unwrap(),
+        )
+        .unwrap();
         for state in fixture["states"].as_array().unwrap().iter().take(3) {
             let q_pin = numbers(&state["q"]);
             let mut q: Vec<f64> = q_pin[..7].to_vec();
             q.extend(numbers(&state["joint_angles"]));
             let enc = |v: &[f64]| serde_json::to_string(v).unwrap();
             let out = stride(&[
-                "robot", "inspect", &format!("robots/{robot}"), "--json",
-                "--q", &enc(&q), "--v", &enc(&numbers(&state["v"])), "--a", &enc(&numbers(&state["a"])),
+                "robot",
+                "inspect",
+                &format!("robots/{robot}"),
+                "--json",
+                "--q",
+                &enc(&q),
+                "--v",
+                &enc(&numbers(&state["v"])),
+                "--a",
+                &enc(&numbers(&state["a"])),
             ]);
             assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
             let got: Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -53,7 +64,11 @@ fn json_matches_pinocchio_at_fixture_states() {
             for c in fixture["contacts"].as_array().unwrap() {
                 let name = c["name"].as_str().unwrap();
                 for key in ["position", "jacobian", "jdot_v"] {
-                    assert_close(&format!("{robot} {name} {key}"), &got["contacts"][name][key], &state["contacts"][name][key]);
+                    assert_close(
+                        &format!("{robot} {name} {key}"),
+                        &got["contacts"][name][key],
+                        &state["contacts"][name][key],
+                    );
                 }
             }
         }
@@ -65,7 +80,14 @@ fn summary_lists_joints_masses_and_contacts() {
     let out = stride(&["robot", "inspect", "robots/point_foot"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    for needle in ["nq = 13, nv = 12", "total mass 18.600 kg", "left_hip_abduction", "right_knee", "left_foot", "rolling ball, r = 0.032 m on frame"] {
+    for needle in [
+        "nq = 13, nv = 12",
+        "total mass 18.600 kg",
+        "left_hip_abduction",
+        "right_knee",
+        "left_foot",
+        "rolling ball, r = 0.032 m on frame",
+    ] {
         assert!(text.contains(needle), "summary lacks '{needle}':\n{text}");
     }
 }
@@ -104,7 +126,11 @@ mod tempdir {
         pub fn new() -> Self {
             use std::sync::atomic::{AtomicUsize, Ordering};
             static N: AtomicUsize = AtomicUsize::new(0);
-            let p = std::env::temp_dir().join(format!("stride-test-{}-{}", std::process::id(), N.fetch_add(1, Ordering::SeqCst)));
+            let p = std::env::temp_dir().join(format!(
+                "stride-test-{}-{}",
+                std::process::id(),
+                N.fetch_add(1, Ordering::SeqCst)
+            ));
             std::fs::create_dir_all(&p).unwrap();
             Dir(p)
         }
@@ -121,8 +147,14 @@ mod tempdir {
 
 #[test]
 fn bad_input_is_a_clear_error() {
-    assert_bad_input(&stride(&["robot", "inspect", "robots/point_foot", "--json", "--q", "[0,0,1]"]), "expected 13 numbers, got 3");
-    assert_bad_input(&stride(&["robot", "inspect", "robots/point_foot", "--json", "--v", "[1,2"]), "--v: expected a JSON array");
+    assert_bad_input(
+        &stride(&["robot", "inspect", "robots/point_foot", "--json", "--q", "[0,0,1]"]),
+        "expected 13 numbers, got 3",
+    );
+    assert_bad_input(
+        &stride(&["robot", "inspect", "robots/point_foot", "--json", "--v", "[1,2"]),
+        "--v: expected a JSON array",
+    );
     assert_bad_input(
         &stride(&["robot", "inspect", "robots/point_foot", "--json", "--q", "[0,0,0.8,0,0,0,0.5,0,0,0,0,0,0]"]),
         "not 1",
@@ -133,7 +165,10 @@ fn bad_input_is_a_clear_error() {
     let malformed = robot_dir_with(&text.replace("</robot>", ""));
     assert_bad_input(&stride(&["robot", "inspect", malformed.path().to_str().unwrap()]), "malformed URDF");
     let planar = robot_dir_with(&text.replace("type=\"prismatic\"", "type=\"planar\""));
-    assert_bad_input(&stride(&["robot", "inspect", planar.path().to_str().unwrap()]), "unsupported joint kind 'planar' for joint 'slide'");
+    assert_bad_input(
+        &stride(&["robot", "inspect", planar.path().to_str().unwrap()]),
+        "unsupported joint kind 'planar' for joint 'slide'",
+    );
     let bad_inertia = robot_dir_with(&text.replace("ixx=\"0.05\"", "ixx=\"-5\""));
     assert_bad_input(&stride(&["robot", "inspect", bad_inertia.path().to_str().unwrap()]), "invalid inertia");
 }

@@ -8,7 +8,8 @@ use common::*;
 use std::time::{Duration, Instant};
 
 const CONFIG: &str = "configs/point_foot_fixed_base.toml";
-const JOINTS: [&str; 6] = ["left_hip_abduction", "left_hip_flexion", "left_knee", "right_hip_abduction", "right_hip_flexion", "right_knee"];
+const JOINTS: [&str; 6] =
+    ["left_hip_abduction", "left_hip_flexion", "left_knee", "right_hip_abduction", "right_hip_flexion", "right_knee"];
 // The config's sinusoids.
 const AMPLITUDE: [f64; 6] = [0.2, 0.4, 0.5, 0.2, 0.4, 0.5];
 const FREQUENCY: [f64; 6] = [0.5, 1.0, 1.0, 0.5, 1.0, 1.0];
@@ -58,7 +59,8 @@ fn joints_track_sinusoids_and_lockstep_runs_are_identical() {
     assert!(worst.iter().all(|e| *e < BOUND_RAD), "tracking error {worst:?} rad exceeds {BOUND_RAD}");
     // The joints really moved: the error is not small because nothing happened.
     let knee = col("q_left_knee");
-    let span = rows.iter().map(|r| r[knee]).fold(f64::NEG_INFINITY, f64::max) - rows.iter().map(|r| r[knee]).fold(f64::INFINITY, f64::min);
+    let span = rows.iter().map(|r| r[knee]).fold(f64::NEG_INFINITY, f64::max)
+        - rows.iter().map(|r| r[knee]).fold(f64::INFINITY, f64::min);
     assert!(span > 0.9, "left knee moved only {span} rad");
 
     // Lockstep is deterministic: identical logs but for the timing columns.
@@ -68,7 +70,14 @@ fn joints_track_sinusoids_and_lockstep_runs_are_identical() {
     let timing: Vec<usize> = header.iter().enumerate().filter(|(_, h)| h.ends_with("_us")).map(|(i, _)| i).collect();
     for (k, (ra, rb)) in rows.iter().zip(&rows_b).enumerate() {
         for i in (0..header.len()).filter(|i| !timing.contains(i)) {
-            assert_eq!(ra[i].to_bits(), rb[i].to_bits(), "row {k} column {} differs: {} vs {}", header[i], ra[i], rb[i]);
+            assert_eq!(
+                ra[i].to_bits(),
+                rb[i].to_bits(),
+                "row {k} column {} differs: {} vs {}",
+                header[i],
+                ra[i],
+                rb[i]
+            );
         }
     }
 }
@@ -82,8 +91,13 @@ fn bridge_pid(stride_pid: u32) -> Option<u32> {
 #[test]
 fn bridge_killed_mid_run_stops_the_controller_with_status_1() {
     let dir = run_dir("fixed_base_killed");
-    let child = stride().args(["run", CONFIG, "--quiet", "--duration", "60", "--out"]).arg(&dir).args(isolated("killed"))
-        .stderr(std::process::Stdio::piped()).spawn().unwrap();
+    let child = stride()
+        .args(["run", CONFIG, "--quiet", "--duration", "60", "--out"])
+        .arg(&dir)
+        .args(isolated("killed"))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     // Wait until the loop is running (the log has rows), then kill the bridge.
     let deadline = Instant::now() + Duration::from_secs(120);
     let bridge = loop {
@@ -111,6 +125,10 @@ fn bridge_killed_mid_run_stops_the_controller_with_status_1() {
     assert!(rows.iter().all(|r| r.len() == header.len()), "truncated log line");
     let last_t = rows.last().unwrap()[0];
     // Stopped within 100 ms of simulated time after the last state.
-    assert!(fault["time_s"].as_f64().unwrap() - last_t <= 0.1, "fault at {} s, last state at {last_t} s", fault["time_s"]);
+    assert!(
+        fault["time_s"].as_f64().unwrap() - last_t <= 0.1,
+        "fault at {} s, last state at {last_t} s",
+        fault["time_s"]
+    );
     assert!((s["duration_s"].as_f64().unwrap() - last_t).abs() < 1e-9);
 }

@@ -28,7 +28,10 @@ fn mismatched_dir() -> &'static PathBuf {
 fn host_record() -> String {
     let out = stride().arg("plugins").output().unwrap();
     let stdout = text(&out.stdout);
-    let line = stdout.lines().find(|l| l.trim_start().starts_with("built with ")).unwrap_or_else(|| panic!("no workspace plug-in listed:\n{stdout}"));
+    let line = stdout
+        .lines()
+        .find(|l| l.trim_start().starts_with("built with "))
+        .unwrap_or_else(|| panic!("no workspace plug-in listed:\n{stdout}"));
     line.trim_start().trim_start_matches("built with ").to_string()
 }
 
@@ -52,12 +55,16 @@ fn stride_plugins_prints_the_refusal_with_both_records() {
 fn stride_check_of_a_config_naming_its_stage_fails_with_both_records() {
     let dir = mismatched_dir();
     let host = host_record();
-    let out = stride().args(["check", "tests/data/mismatched_plugin.toml"]).env("STRIDE_PLUGIN_PATH", dir).output().unwrap();
+    let out =
+        stride().args(["check", "tests/data/mismatched_plugin.toml"]).env("STRIDE_PLUGIN_PATH", dir).output().unwrap();
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
     let stderr = text(&out.stderr);
     assert!(stderr.starts_with("error: tests/data/mismatched_plugin.toml:8:"), "{stderr}");
     assert!(stderr.contains("unknown stage plug-in 'mismatched_stage'"), "{stderr}");
-    assert!(stderr.contains("libmismatched_plugin") && stderr.contains("built against another stride-core"), "{stderr}");
+    assert!(
+        stderr.contains("libmismatched_plugin") && stderr.contains("built against another stride-core"),
+        "{stderr}"
+    );
     assert!(stderr.contains(&format!("plug-in: {PLUGIN_RECORD}")), "plug-in record missing:\n{stderr}");
     assert!(stderr.contains(&format!("host:    {host}")), "host record missing:\n{stderr}");
 }
@@ -76,7 +83,12 @@ fn an_unknown_plugin_name_lists_where_the_loader_looked() {
     assert!(stderr.contains("known: ") && stderr.contains("joint_pd"), "known plug-ins are listed: {stderr}");
     let looked = stderr.split("looked in:").nth(1).unwrap_or_else(|| panic!("no `looked in:` in {stderr}"));
     // In search order: the config's directory, STRIDE_PLUGIN_PATH, the binary's directory.
-    let order = ["tests/data/no_plugins_here", "/nonexistent/stride-a", "/nonexistent/stride-b", &profile_dir().display().to_string()]
-        .map(|d| looked.find(d).unwrap_or_else(|| panic!("`{d}` not listed in: {looked}")));
+    let order = [
+        "tests/data/no_plugins_here",
+        "/nonexistent/stride-a",
+        "/nonexistent/stride-b",
+        &profile_dir().display().to_string(),
+    ]
+    .map(|d| looked.find(d).unwrap_or_else(|| panic!("`{d}` not listed in: {looked}")));
     assert!(order.windows(2).all(|w| w[0] < w[1]), "not in search order: {looked}");
 }

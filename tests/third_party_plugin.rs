@@ -53,7 +53,12 @@ fn its_unit_tests_pass() {
     let example = root().join("examples/third_party_plugin");
     let mut cmd = cargo_command(&example, &target_dir(), "test");
     let out = cmd.output().unwrap();
-    assert!(out.status.success(), "cargo test in examples/third_party_plugin failed:\n{}\n{}", text(&out.stdout), text(&out.stderr));
+    assert!(
+        out.status.success(),
+        "cargo test in examples/third_party_plugin failed:\n{}\n{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
     assert!(text(&out.stdout).contains("test result: ok. 6 passed"), "{}", text(&out.stdout));
 }
 
@@ -63,9 +68,15 @@ fn stride_plugins_lists_it_from_stride_plugin_path() {
     let out = stride().arg("plugins").env("STRIDE_PLUGIN_PATH", dir).output().unwrap();
     let stdout = text(&out.stdout);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let line = stdout.lines().find(|l| l.starts_with("posture_hold ")).unwrap_or_else(|| panic!("posture_hold not listed:\n{stdout}"));
+    let line = stdout
+        .lines()
+        .find(|l| l.starts_with("posture_hold "))
+        .unwrap_or_else(|| panic!("posture_hold not listed:\n{stdout}"));
     assert!(line.contains(&dir.display().to_string()), "listed from elsewhere: {line}");
-    assert!(stdout.lines().any(|l| l.trim_start().starts_with("stage posture_hold") && l.contains("kind joint_controller")), "{stdout}");
+    assert!(
+        stdout.lines().any(|l| l.trim_start().starts_with("stage posture_hold") && l.contains("kind joint_controller")),
+        "{stdout}"
+    );
     assert!(!stdout.contains("refused"), "{stdout}");
 
     // Without the variable it is nowhere on the search path.
@@ -82,11 +93,19 @@ fn a_config_using_it_passes_check() {
     assert!(text(&out.stdout).contains("ok (point_foot, 1 stages)"), "{}", text(&out.stdout));
 
     // Its parameter errors are located like the framework's own.
-    let out = stride().args(["check", config, "--set", "stages[0].params.kp=[1.0, 2.0]"]).env("STRIDE_PLUGIN_PATH", dir).output().unwrap();
+    let out = stride()
+        .args(["check", config, "--set", "stages[0].params.kp=[1.0, 2.0]"])
+        .env("STRIDE_PLUGIN_PATH", dir)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let stderr = text(&out.stderr);
     assert!(stderr.contains("key `stages[0].params.kp`") && stderr.contains("got 2"), "{stderr}");
-    let out = stride().args(["check", config, "--set", "stages[0].params.ramp=1.0"]).env("STRIDE_PLUGIN_PATH", dir).output().unwrap();
+    let out = stride()
+        .args(["check", config, "--set", "stages[0].params.ramp=1.0"])
+        .env("STRIDE_PLUGIN_PATH", dir)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("did you mean `ramp_s`"), "{}", text(&out.stderr));
 

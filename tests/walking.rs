@@ -37,7 +37,9 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
 /// see the README.)
 #[test]
 fn pushes_while_walking_are_recovered() {
-    for (name, force, impulse) in [("walk_push_lateral", "[0.0, 30.0, 0.0]", 3.0), ("walk_push_sagittal", "[10.0, 0.0, 0.0]", 1.0)] {
+    for (name, force, impulse) in
+        [("walk_push_lateral", "[0.0, 30.0, 0.0]", 3.0), ("walk_push_sagittal", "[10.0, 0.0, 0.0]", 1.0)]
+    {
         let (out, s) = push_run(name, 6.0, force, impulse, &[]);
         assert!(out.status.success(), "{name}: run failed: {}\n{s}", String::from_utf8_lossy(&out.stderr));
         assert_eq!(s["pushes"][0]["recovered"], true, "{name}");
@@ -47,7 +49,13 @@ fn pushes_while_walking_are_recovered() {
 
 /// A 10 s walk with one 0.1 s push of `force` ([x, y, z] in TOML) at `at_s`,
 /// plus `extra` arguments; checks the summary records the push's `impulse`.
-fn push_run(name: &str, at_s: f64, force: &str, impulse: f64, extra: &[&str]) -> (std::process::Output, serde_json::Value) {
+fn push_run(
+    name: &str,
+    at_s: f64,
+    force: &str,
+    impulse: f64,
+    extra: &[&str],
+) -> (std::process::Output, serde_json::Value) {
     let dir = run_dir(name);
     let push = format!("scenario.push=[{{ at_s = {at_s}, force_n = {force}, duration_s = 0.1 }}]");
     let mut args = vec!["--duration", "10", "--set", &push];
@@ -131,12 +139,27 @@ fn check_case(c: &Case) {
         args.extend(["--set", s]);
     }
     let out = stride_run(CONFIG, &dir, c.name, &args);
-    assert!(out.status.success(), "{}: run failed: {}\n{}", c.name, String::from_utf8_lossy(&out.stderr), summary(&dir));
+    assert!(
+        out.status.success(),
+        "{}: run failed: {}\n{}",
+        c.name,
+        String::from_utf8_lossy(&out.stderr),
+        summary(&dir)
+    );
     let (rate, v) = heading_velocity(&dir, 10.0, 20.0);
     let got = [v[0], v[1], rate];
-    eprintln!("{}: forward {:.3} m/s, sideways {:.3} m/s, yaw rate {:.3} rad/s (want {:?})", c.name, got[0], got[1], got[2], c.want);
+    eprintln!(
+        "{}: forward {:.3} m/s, sideways {:.3} m/s, yaw rate {:.3} rad/s (want {:?})",
+        c.name, got[0], got[1], got[2], c.want
+    );
     for k in 0..3 {
-        assert!((got[k] - c.want[k]).abs() <= c.tol[k], "{}: [forward, sideways, yaw rate] = {got:?}, want {:?} ± {:?}", c.name, c.want, c.tol);
+        assert!(
+            (got[k] - c.want[k]).abs() <= c.tol[k],
+            "{}: [forward, sideways, yaw rate] = {got:?}, want {:?} ± {:?}",
+            c.name,
+            c.want,
+            c.tol
+        );
     }
     if let Some((t0, t1, vx)) = c.before {
         let (_, v) = heading_velocity(&dir, t0, t1);
@@ -146,31 +169,82 @@ fn check_case(c: &Case) {
 
 #[test]
 fn velocity_changes_are_tracked() {
-    check_case(&Case { name: "speed_up", sets: &["scenario.walk.velocity=[0.5, 0.0, 0.0]", "scenario.walk.changes=[{ at_s = 8.0, velocity = [1.0, 0.0, 0.0] }]"], want: [1.0, 0.0, 0.0], before: Some((4.0, 8.0, 0.5)), tol: TOL });
-    check_case(&Case { name: "slow_down", sets: &["scenario.walk.changes=[{ at_s = 8.0, velocity = [0.5, 0.0, 0.0] }]"], want: [0.5, 0.0, 0.0], before: Some((4.0, 8.0, 1.0)), tol: TOL });
+    check_case(&Case {
+        name: "speed_up",
+        sets: &[
+            "scenario.walk.velocity=[0.5, 0.0, 0.0]",
+            "scenario.walk.changes=[{ at_s = 8.0, velocity = [1.0, 0.0, 0.0] }]",
+        ],
+        want: [1.0, 0.0, 0.0],
+        before: Some((4.0, 8.0, 0.5)),
+        tol: TOL,
+    });
+    check_case(&Case {
+        name: "slow_down",
+        sets: &["scenario.walk.changes=[{ at_s = 8.0, velocity = [0.5, 0.0, 0.0] }]"],
+        want: [0.5, 0.0, 0.0],
+        before: Some((4.0, 8.0, 1.0)),
+        tol: TOL,
+    });
 }
 
 #[test]
 fn walking_backwards_is_tracked() {
-    check_case(&Case { name: "backwards", sets: &["scenario.walk.velocity=[-0.5, 0.0, 0.0]"], want: [-0.5, 0.0, 0.0], before: None, tol: TOL });
+    check_case(&Case {
+        name: "backwards",
+        sets: &["scenario.walk.velocity=[-0.5, 0.0, 0.0]"],
+        want: [-0.5, 0.0, 0.0],
+        before: None,
+        tol: TOL,
+    });
 }
 
 /// The top of the forward range.
 #[test]
 fn walking_at_1_2_m_s_is_tracked() {
-    check_case(&Case { name: "fast", sets: &["scenario.walk.velocity=[1.2, 0.0, 0.0]"], want: [1.2, 0.0, 0.0], before: None, tol: TOL });
+    check_case(&Case {
+        name: "fast",
+        sets: &["scenario.walk.velocity=[1.2, 0.0, 0.0]"],
+        want: [1.2, 0.0, 0.0],
+        before: None,
+        tol: TOL,
+    });
 }
 
 #[test]
 fn sideways_walking_is_tracked() {
-    check_case(&Case { name: "left", sets: &["scenario.walk.velocity=[0.0, 0.3, 0.0]"], want: [0.0, 0.3, 0.0], before: None, tol: TOL });
-    check_case(&Case { name: "right", sets: &["scenario.walk.velocity=[0.0, -0.3, 0.0]"], want: [0.0, -0.3, 0.0], before: None, tol: TOL });
+    check_case(&Case {
+        name: "left",
+        sets: &["scenario.walk.velocity=[0.0, 0.3, 0.0]"],
+        want: [0.0, 0.3, 0.0],
+        before: None,
+        tol: TOL,
+    });
+    check_case(&Case {
+        name: "right",
+        sets: &["scenario.walk.velocity=[0.0, -0.3, 0.0]"],
+        want: [0.0, -0.3, 0.0],
+        before: None,
+        tol: TOL,
+    });
 }
 
 #[test]
 fn turning_is_tracked() {
-    check_case(&Case { name: "turn_left", sets: &["scenario.walk.velocity=[0.5, 0.0, 0.5]"], want: [0.5, 0.0, 0.5], before: None, tol: TOL_TURN });
-    check_case(&Case { name: "turn_right", sets: &["scenario.walk.velocity=[0.5, 0.0, -0.5]"], want: [0.5, 0.0, -0.5], before: None, tol: TOL_TURN });
+    check_case(&Case {
+        name: "turn_left",
+        sets: &["scenario.walk.velocity=[0.5, 0.0, 0.5]"],
+        want: [0.5, 0.0, 0.5],
+        before: None,
+        tol: TOL_TURN,
+    });
+    check_case(&Case {
+        name: "turn_right",
+        sets: &["scenario.walk.velocity=[0.5, 0.0, -0.5]"],
+        want: [0.5, 0.0, -0.5],
+        before: None,
+        tol: TOL_TURN,
+    });
 }
 
 /// The live path: the robot walks in place (commanded velocity 0) until
@@ -181,10 +255,14 @@ fn turning_is_tracked() {
 #[test]
 fn a_live_cmd_vel_over_zenoh_is_walked_on() {
     let dir = run_dir("walk_live_cmd_vel");
-    let LiveRun { child: mut run, id, endpoint } = spawn_live_run(CONFIG, &dir, "live", "45", &["--set", "scenario.walk.velocity=[0.0, 0.0, 0.0]"]);
+    let LiveRun { child: mut run, id, endpoint } =
+        spawn_live_run(CONFIG, &dir, "live", "45", &["--set", "scenario.walk.velocity=[0.0, 0.0, 0.0]"]);
     // Wait until the robot is walking (in place): > 3 s of simulated time logged.
     wait_for_telemetry(&dir, 3 * 1000 * 700);
-    let sent = stride().args(["cmd-vel", "0.5", "0.0", "0.0", "--for", "12.0", "--robot", &id, "--connect", &endpoint]).status().unwrap();
+    let sent = stride()
+        .args(["cmd-vel", "0.5", "0.0", "0.0", "--for", "12.0", "--robot", &id, "--connect", &endpoint])
+        .status()
+        .unwrap();
     assert!(sent.success());
     let status = run.wait().unwrap();
     let s = summary(&dir);

@@ -42,9 +42,7 @@ fn command_json(c: &Command) -> Value {
 }
 
 fn main() {
-    let out = std::env::args()
-        .nth(1)
-        .unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/wire").into());
+    let out = std::env::args().nth(1).unwrap_or_else(|| concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/wire").into());
     std::fs::create_dir_all(&out).unwrap();
     let schema = schema_hash(&JOINTS);
     let mut cases: Vec<Value> = Vec::new();
@@ -61,41 +59,18 @@ fn main() {
         stamp: 0.125,
         schema,
         tick: 250,
-        q: vec![
-            0.1,
-            -0.2,
-            0.8,
-            0.0,
-            0.0,
-            0.3826834323650898,
-            0.9238795325112867,
-            -0.0,
-            1.5e-300,
-        ],
+        q: vec![0.1, -0.2, 0.8, 0.0, 0.0, 0.3826834323650898, 0.9238795325112867, -0.0, 1.5e-300],
         v: vec![0.5, -0.25, 0.0, 1.0e-3, -2.0, 3.0, 12.75, -7.5],
         tau: vec![10.0, -80.0],
         imu_quat: [0.0, 0.0, 0.3826834323650898, 0.9238795325112867],
         gyro: [0.01, -0.02, 0.03],
         accel: [0.1, 0.2, 9.80665],
-        contacts: vec![
-            Contact {
-                active: true,
-                normal_force: 91.25,
-            },
-            Contact {
-                active: false,
-                normal_force: 0.0,
-            },
-        ],
+        contacts: vec![Contact { active: true, normal_force: 91.25 }, Contact { active: false, normal_force: 0.0 }],
     };
     let mut buf = Vec::new();
     state.encode_into(&mut buf);
     let state_bytes = buf.clone();
-    write(
-        "state_floating.bin",
-        &buf,
-        json!({"kind": "state", "expect": "ok", "value": state_json(&state)}),
-    );
+    write("state_floating.bin", &buf, json!({"kind": "state", "expect": "ok", "value": state_json(&state)}));
 
     let fixed = State {
         seq: 0,
@@ -131,11 +106,7 @@ fn main() {
     };
     cmd.encode_into(&mut buf);
     let cmd_bytes = buf.clone();
-    write(
-        "command_torque.bin",
-        &buf,
-        json!({"kind": "command", "expect": "ok", "value": command_json(&cmd)}),
-    );
+    write("command_torque.bin", &buf, json!({"kind": "command", "expect": "ok", "value": command_json(&cmd)}));
 
     let damp = Command {
         seq: 8,
@@ -146,19 +117,9 @@ fn main() {
         ..cmd.clone()
     };
     damp.encode_into(&mut buf);
-    write(
-        "command_damping.bin",
-        &buf,
-        json!({"kind": "command", "expect": "ok", "value": command_json(&damp)}),
-    );
+    write("command_damping.bin", &buf, json!({"kind": "command", "expect": "ok", "value": command_json(&damp)}));
 
-    let vel = VelocityCommand {
-        seq: 3,
-        stamp: 12.5,
-        vx: 0.4,
-        vy: -0.1,
-        yaw_rate: 0.25,
-    };
+    let vel = VelocityCommand { seq: 3, stamp: 12.5, vx: 0.4, vy: -0.1, yaw_rate: 0.25 };
     vel.encode_into(&mut buf);
     let vel_bytes = buf.clone();
     write(
@@ -183,18 +144,9 @@ fn main() {
 
     // ---- malformed messages
     let mut bad = |name: &str, bytes: Vec<u8>, decode_as: &str, code: &str| {
-        write(
-            &format!("bad_{name}.bin"),
-            &bytes,
-            json!({"kind": decode_as, "expect": code}),
-        );
+        write(&format!("bad_{name}.bin"), &bytes, json!({"kind": decode_as, "expect": code}));
     };
-    bad(
-        "truncated_header",
-        state_bytes[..20].to_vec(),
-        "state",
-        "truncated_header",
-    );
+    bad("truncated_header", state_bytes[..20].to_vec(), "state", "truncated_header");
     bad("empty", Vec::new(), "command", "truncated_header");
     let mut b = state_bytes.clone();
     b[0] = b'X';
@@ -206,21 +158,11 @@ fn main() {
     put_u16(&mut b, 6, 9);
     bad("unknown_kind", b, "state", "unknown_kind");
     bad("wrong_kind", cmd_bytes.clone(), "state", "wrong_kind");
-    bad(
-        "wrong_kind_vel",
-        state_bytes.clone(),
-        "cmd_vel",
-        "wrong_kind",
-    );
+    bad("wrong_kind_vel", state_bytes.clone(), "cmd_vel", "wrong_kind");
     let mut b = state_bytes.clone();
     put_u32(&mut b, 36, 1);
     bad("reserved", b, "state", "reserved_nonzero");
-    bad(
-        "truncated_payload",
-        state_bytes[..state_bytes.len() - 8].to_vec(),
-        "state",
-        "payload_length",
-    );
+    bad("truncated_payload", state_bytes[..state_bytes.len() - 8].to_vec(), "state", "payload_length");
     let mut b = state_bytes.clone();
     b.push(0);
     bad("overlong_payload", b, "state", "payload_length");
@@ -236,12 +178,7 @@ fn main() {
     set_payload_len(&mut b);
     bad("cmd_vel_len", b, "cmd_vel", "length_mismatch");
     // nq = nv = nj = 2 + extra: consistent lengths, impossible shape
-    let odd = State {
-        q: vec![0.0; 4],
-        v: vec![0.0; 4],
-        tau: vec![0.0; 2],
-        ..state.clone()
-    };
+    let odd = State { q: vec![0.0; 4], v: vec![0.0; 4], tau: vec![0.0; 2], ..state.clone() };
     odd.encode_into(&mut buf);
     bad("shape", buf.clone(), "state", "invalid_shape");
     let mut b = state_bytes.clone();
@@ -284,13 +221,6 @@ fn main() {
         "schema": format!("{schema:016x}"),
         "cases": cases,
     });
-    std::fs::write(
-        format!("{out}/manifest.json"),
-        serde_json::to_string_pretty(&manifest).unwrap() + "\n",
-    )
-    .unwrap();
-    eprintln!(
-        "wrote {} files to {out}",
-        manifest["cases"].as_array().unwrap().len()
-    );
+    std::fs::write(format!("{out}/manifest.json"), serde_json::to_string_pretty(&manifest).unwrap() + "\n").unwrap();
+    eprintln!("wrote {} files to {out}", manifest["cases"].as_array().unwrap().len());
 }

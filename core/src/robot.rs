@@ -133,7 +133,11 @@ impl Contact {
                 let d = t.cross(&a);
                 let norm = d.norm();
                 let d = if norm > 1e-9 { d / norm } else { n };
-                ContactPoint { joint: f.parent_joint, position: placement.translation - d * radius, rotation: ground_frame(&t, &n) }
+                ContactPoint {
+                    joint: f.parent_joint,
+                    position: placement.translation - d * radius,
+                    rotation: ground_frame(&t, &n),
+                }
             }
         }
     }
@@ -162,7 +166,8 @@ impl Contact {
     /// [`Contact::jdot_v`] at the contact point `p` already found by
     /// [`Contact::point`] or [`Contact::jacobian`] for this state.
     pub fn jdot_v_at(&self, data: &Data, p: &ContactPoint) -> Motion {
-        let mut a = point_classical_acceleration(data, p.joint, &p.position, &p.rotation, ReferenceFrame::LocalWorldAligned);
+        let mut a =
+            point_classical_acceleration(data, p.joint, &p.position, &p.rotation, ReferenceFrame::LocalWorldAligned);
         if let ContactGeometry::Ball { radius } = self.geometry {
             let w = data.ov[p.joint].angular;
             a.linear += w.cross(&w.cross(&(Vector3::z() * radius)));
@@ -219,13 +224,16 @@ impl Robot {
         let text = std::fs::read_to_string(&toml_path)
             .map_err(|e| ConfigError::at_key(&toml_path, "", format!("cannot read: {e}")))?;
         let file: RobotFile = parse_toml_str(&text, &toml_path)?;
-        let cross = |key: &str, msg: String| RobotError::Config(ConfigError::at_key(&toml_path, key, msg).located(&text));
+        let cross =
+            |key: &str, msg: String| RobotError::Config(ConfigError::at_key(&toml_path, key, msg).located(&text));
 
         let urdf_path = dir.join(&file.robot.urdf);
         let model = build_model_from_urdf_file(&urdf_path)
             .map_err(|source| RobotError::Model { file: urdf_path.display().to_string(), source })?;
         let frame = |key: &str, name: &str| {
-            model.frame_id(name).ok_or_else(|| cross(key, format!("frame '{name}' is not a link of {}", urdf_path.display())))
+            model
+                .frame_id(name)
+                .ok_or_else(|| cross(key, format!("frame '{name}' is not a link of {}", urdf_path.display())))
         };
         let base = frame("robot.base_link", &file.robot.base_link)?;
         if model.frames[base].parent_joint != 1 {
@@ -238,14 +246,26 @@ impl Robot {
             let key = format!("contacts[{i}]");
             let geometry = match (c.kind, c.radius, c.axis) {
                 (ContactKindSpec::Point, None, None) => ContactGeometry::Point,
-                (ContactKindSpec::Point, _, _) => return Err(cross(&format!("{key}.radius"), "a point contact takes no radius or axis".into())),
-                (ContactKindSpec::Ball, Some(r), None) if r > 0.0 && r.is_finite() => ContactGeometry::Ball { radius: r },
-                (ContactKindSpec::Ball, _, _) => return Err(cross(&format!("{key}.radius"), "a ball contact needs radius > 0 and takes no axis".into())),
+                (ContactKindSpec::Point, _, _) => {
+                    return Err(cross(&format!("{key}.radius"), "a point contact takes no radius or axis".into()));
+                }
+                (ContactKindSpec::Ball, Some(r), None) if r > 0.0 && r.is_finite() => {
+                    ContactGeometry::Ball { radius: r }
+                }
+                (ContactKindSpec::Ball, _, _) => {
+                    return Err(cross(
+                        &format!("{key}.radius"),
+                        "a ball contact needs radius > 0 and takes no axis".into(),
+                    ));
+                }
                 (ContactKindSpec::Wheel, Some(r), Some(a)) if r > 0.0 && Vector3::from(a).norm() > 1e-9 => {
                     ContactGeometry::Wheel { radius: r, axis: Vector3::from(a).normalize() }
                 }
                 (ContactKindSpec::Wheel, _, _) => {
-                    return Err(cross(&format!("{key}.radius"), "a wheel contact needs radius > 0 and a non-zero axis".into()));
+                    return Err(cross(
+                        &format!("{key}.radius"),
+                        "a wheel contact needs radius > 0 and a non-zero axis".into(),
+                    ));
                 }
             };
             contacts.push(Contact { name: c.name.clone(), frame: frame(&format!("{key}.frame"), &c.frame)?, geometry });
@@ -254,13 +274,19 @@ impl Robot {
         let names: Vec<&str> = model.actuated_joint_names().collect();
         let mut joints = Vec::with_capacity(names.len());
         for name in &names {
-            let spec = file.joints.get(*name).ok_or_else(|| cross("joints", format!("no [joints.{name}] table for URDF joint '{name}'")))?;
+            let spec = file
+                .joints
+                .get(*name)
+                .ok_or_else(|| cross("joints", format!("no [joints.{name}] table for URDF joint '{name}'")))?;
             let limits = model.joints[model.joint_id(name).expect("listed")].limits;
             if spec.torque_limit <= 0.0 || spec.velocity_limit <= 0.0 || spec.kp < 0.0 || spec.kd < 0.0 {
                 return Err(cross(&format!("joints.{name}"), "limits must be > 0 and gains ≥ 0".into()));
             }
             if limits.effort.is_finite() && (limits.effort - spec.torque_limit).abs() > 1e-9 {
-                return Err(cross(&format!("joints.{name}.torque_limit"), format!("{} differs from the URDF effort limit {}", spec.torque_limit, limits.effort)));
+                return Err(cross(
+                    &format!("joints.{name}.torque_limit"),
+                    format!("{} differs from the URDF effort limit {}", spec.torque_limit, limits.effort),
+                ));
             }
             joints.push(*spec);
         }
@@ -271,7 +297,9 @@ impl Robot {
         let mut standing_q = crate::algorithms::neutral(&model);
         standing_q[2] = file.standing.base_height;
         for (name, value) in &file.standing.joints {
-            let id = model.joint_id(name).filter(|&id| id > 1).ok_or_else(|| cross(&format!("standing.joints.{name}"), format!("'{name}' is not an actuated joint")))?;
+            let id = model.joint_id(name).filter(|&id| id > 1).ok_or_else(|| {
+                cross(&format!("standing.joints.{name}"), format!("'{name}' is not an actuated joint"))
+            })?;
             standing_q[model.joints[id].idx_q] = *value;
         }
         if let Some(missing) = names.iter().find(|n| !file.standing.joints.contains_key(**n)) {

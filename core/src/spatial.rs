@@ -222,8 +222,11 @@ pub struct SpatialInertia {
 }
 
 impl SpatialInertia {
-    pub const ZERO: SpatialInertia =
-        SpatialInertia { mass: 0.0, moment: Vector3::new(0.0, 0.0, 0.0), rotational: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0) };
+    pub const ZERO: SpatialInertia = SpatialInertia {
+        mass: 0.0,
+        moment: Vector3::new(0.0, 0.0, 0.0),
+        rotational: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
 
     /// `body` (in a frame B) expressed about the origin of A, given `aMb`.
     #[inline]
@@ -273,9 +276,15 @@ pub fn quat_to_matrix(x: f64, y: f64, z: f64, w: f64) -> Matrix3<f64> {
     let (xy, xz, yz) = (x * y, x * z, y * z);
     let (wx, wy, wz) = (w * x, w * y, w * z);
     Matrix3::new(
-        1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy),
-        2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx),
-        2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy),
+        1.0 - 2.0 * (yy + zz),
+        2.0 * (xy - wz),
+        2.0 * (xz + wy),
+        2.0 * (xy + wz),
+        1.0 - 2.0 * (xx + zz),
+        2.0 * (yz - wx),
+        2.0 * (xz - wy),
+        2.0 * (yz + wx),
+        1.0 - 2.0 * (xx + yy),
     )
 }
 
@@ -310,11 +319,8 @@ fn se3_v(w: &Vector3<f64>) -> Matrix3<f64> {
 /// SE(3) exponential of the body twist `[v; ω]` (pinocchio's `exp6`).
 pub fn exp6(m: &Motion) -> Se3 {
     let angle = m.angular.norm();
-    let rotation = if angle < 1e-15 {
-        Matrix3::identity() + skew(&m.angular)
-    } else {
-        axis_angle(&(m.angular / angle), angle)
-    };
+    let rotation =
+        if angle < 1e-15 { Matrix3::identity() + skew(&m.angular) } else { axis_angle(&(m.angular / angle), angle) };
     Se3 { rotation, translation: se3_v(&m.angular) * m.linear }
 }
 

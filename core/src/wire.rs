@@ -95,10 +95,7 @@ pub enum WireError {
     UnknownKind(u16),
     /// A valid kind, but not the one the decoder was asked for.
     #[error("wrong message kind: expected {expected:?}, got {got:?}")]
-    WrongKind {
-        expected: MessageKind,
-        got: MessageKind,
-    },
+    WrongKind { expected: MessageKind, got: MessageKind },
     /// The header's reserved field is not zero.
     #[error("reserved header field is {0:#x}, must be 0")]
     ReservedNonZero(u32),
@@ -168,14 +165,7 @@ pub struct Header {
 impl Header {
     /// `Err(SchemaMismatch)` unless the header's schema equals `expected`.
     pub fn check_schema(&self, expected: u64) -> Result<(), WireError> {
-        if self.schema == expected {
-            Ok(())
-        } else {
-            Err(WireError::SchemaMismatch {
-                expected,
-                got: self.schema,
-            })
-        }
+        if self.schema == expected { Ok(()) } else { Err(WireError::SchemaMismatch { expected, got: self.schema }) }
     }
 }
 
@@ -194,10 +184,7 @@ pub fn decode_header(bytes: &[u8]) -> Result<(Header, &[u8]), WireError> {
     }
     let kind_code = u16::from_le_bytes([bytes[6], bytes[7]]);
     let kind = MessageKind::from_u16(kind_code).ok_or(WireError::UnknownKind(kind_code))?;
-    let mut r = Reader {
-        buf: &bytes[8..HEADER_LEN],
-        pos: 0,
-    };
+    let mut r = Reader { buf: &bytes[8..HEADER_LEN], pos: 0 };
     let seq = r.u64();
     let stamp = r.f64();
     let schema = r.u64();
@@ -208,26 +195,12 @@ pub fn decode_header(bytes: &[u8]) -> Result<(Header, &[u8]), WireError> {
     }
     let payload = &bytes[HEADER_LEN..];
     if payload.len() != payload_len {
-        return Err(WireError::PayloadLength {
-            declared: payload_len,
-            actual: payload.len(),
-        });
+        return Err(WireError::PayloadLength { declared: payload_len, actual: payload.len() });
     }
     if !stamp.is_finite() {
-        return Err(WireError::NonFinite {
-            field: "stamp",
-            index: 0,
-        });
+        return Err(WireError::NonFinite { field: "stamp", index: 0 });
     }
-    Ok((
-        Header {
-            kind,
-            seq,
-            stamp,
-            schema,
-        },
-        payload,
-    ))
+    Ok((Header { kind, seq, stamp, schema }, payload))
 }
 
 /// Peek at the kind of a message (validates the header only).
@@ -238,22 +211,12 @@ pub fn peek_kind(bytes: &[u8]) -> Result<MessageKind, WireError> {
 fn expect_kind(bytes: &[u8], expected: MessageKind) -> Result<(Header, &[u8]), WireError> {
     let (h, p) = decode_header(bytes)?;
     if h.kind != expected {
-        return Err(WireError::WrongKind {
-            expected,
-            got: h.kind,
-        });
+        return Err(WireError::WrongKind { expected, got: h.kind });
     }
     Ok((h, p))
 }
 
-fn write_header(
-    buf: &mut Vec<u8>,
-    kind: MessageKind,
-    seq: u64,
-    stamp: f64,
-    schema: u64,
-    payload_len: usize,
-) {
+fn write_header(buf: &mut Vec<u8>, kind: MessageKind, seq: u64, stamp: f64, schema: u64, payload_len: usize) {
     buf.clear();
     buf.extend_from_slice(&MAGIC);
     buf.extend_from_slice(&VERSION.to_le_bytes());
@@ -301,19 +264,10 @@ impl Reader<'_> {
     }
     fn finite(&mut self, field: &'static str, index: usize) -> Result<f64, WireError> {
         let x = self.f64();
-        if x.is_finite() {
-            Ok(x)
-        } else {
-            Err(WireError::NonFinite { field, index })
-        }
+        if x.is_finite() { Ok(x) } else { Err(WireError::NonFinite { field, index }) }
     }
     /// Fill `out` (resized to `n`, reusing its capacity) with finite f64s.
-    fn finite_vec(
-        &mut self,
-        out: &mut Vec<f64>,
-        n: usize,
-        field: &'static str,
-    ) -> Result<(), WireError> {
+    fn finite_vec(&mut self, out: &mut Vec<f64>, n: usize, field: &'static str) -> Result<(), WireError> {
         out.clear();
         for i in 0..n {
             out.push(self.finite(field, i)?);
@@ -330,11 +284,7 @@ impl Reader<'_> {
 }
 
 fn check_len(expected: usize, actual: usize) -> Result<(), WireError> {
-    if expected == actual {
-        Ok(())
-    } else {
-        Err(WireError::LengthMismatch { expected, actual })
-    }
+    if expected == actual { Ok(()) } else { Err(WireError::LengthMismatch { expected, actual }) }
 }
 
 // ---------------------------------------------------------------- State
@@ -407,20 +357,8 @@ impl State {
     /// Encode into `buf` (cleared first). Does not validate values; the
     /// receiver does.
     pub fn encode_into(&self, buf: &mut Vec<u8>) {
-        write_header(
-            buf,
-            MessageKind::State,
-            self.seq,
-            self.stamp,
-            self.schema,
-            self.payload_len(),
-        );
-        for n in [
-            self.q.len(),
-            self.v.len(),
-            self.tau.len(),
-            self.contacts.len(),
-        ] {
+        write_header(buf, MessageKind::State, self.seq, self.stamp, self.schema, self.payload_len());
+        for n in [self.q.len(), self.v.len(), self.tau.len(), self.contacts.len()] {
             buf.extend_from_slice(&(n as u16).to_le_bytes());
         }
         buf.extend_from_slice(&self.tick.to_le_bytes());
@@ -448,18 +386,10 @@ impl State {
     pub fn decode_from(&mut self, bytes: &[u8]) -> Result<(), WireError> {
         let (h, p) = expect_kind(bytes, MessageKind::State)?;
         if p.len() < 8 {
-            return Err(WireError::LengthMismatch {
-                expected: 8,
-                actual: p.len(),
-            });
+            return Err(WireError::LengthMismatch { expected: 8, actual: p.len() });
         }
         let mut r = Reader { buf: p, pos: 0 };
-        let (nq, nv, nj, nc) = (
-            r.u16() as usize,
-            r.u16() as usize,
-            r.u16() as usize,
-            r.u16() as usize,
-        );
+        let (nq, nv, nj, nc) = (r.u16() as usize, r.u16() as usize, r.u16() as usize, r.u16() as usize);
         check_len(STATE_FIXED + 8 * (nq + nv + nj) + 9 * nc, p.len())?;
         let fixed = nq == nj && nv == nj;
         let floating = nq == nj + 7 && nv == nj + 6;
@@ -485,10 +415,7 @@ impl State {
                 return Err(WireError::InvalidFlag(flag));
             }
             let f = r.finite("contact_force", i)?;
-            self.contacts.push(Contact {
-                active: flag == 1,
-                normal_force: f,
-            });
+            self.contacts.push(Contact { active: flag == 1, normal_force: f });
         }
         Ok(())
     }
@@ -566,24 +493,10 @@ impl Command {
     pub fn encode_into(&self, buf: &mut Vec<u8>) {
         let nj = self.nj();
         assert!(
-            [
-                self.q_des.len(),
-                self.qd_des.len(),
-                self.kp.len(),
-                self.kd.len()
-            ]
-            .iter()
-            .all(|&n| n == nj),
+            [self.q_des.len(), self.qd_des.len(), self.kp.len(), self.kd.len()].iter().all(|&n| n == nj),
             "Command arrays must all have length nj"
         );
-        write_header(
-            buf,
-            MessageKind::Command,
-            self.seq,
-            self.stamp,
-            self.schema,
-            self.payload_len(),
-        );
+        write_header(buf, MessageKind::Command, self.seq, self.stamp, self.schema, self.payload_len());
         buf.extend_from_slice(&(self.mode as u16).to_le_bytes());
         buf.extend_from_slice(&(nj as u16).to_le_bytes());
         buf.extend_from_slice(&0u32.to_le_bytes());
@@ -607,10 +520,7 @@ impl Command {
     pub fn decode_from(&mut self, bytes: &[u8]) -> Result<(), WireError> {
         let (h, p) = expect_kind(bytes, MessageKind::Command)?;
         if p.len() < COMMAND_FIXED {
-            return Err(WireError::LengthMismatch {
-                expected: COMMAND_FIXED,
-                actual: p.len(),
-            });
+            return Err(WireError::LengthMismatch { expected: COMMAND_FIXED, actual: p.len() });
         }
         let mut r = Reader { buf: p, pos: 0 };
         let mode = r.u16();
@@ -661,14 +571,7 @@ impl VelocityCommand {
 
     /// Encode into `buf` (cleared first).
     pub fn encode_into(&self, buf: &mut Vec<u8>) {
-        write_header(
-            buf,
-            MessageKind::VelocityCommand,
-            self.seq,
-            self.stamp,
-            0,
-            Self::PAYLOAD_LEN,
-        );
+        write_header(buf, MessageKind::VelocityCommand, self.seq, self.stamp, 0, Self::PAYLOAD_LEN);
         put_f64s(buf, &[self.vx, self.vy, self.yaw_rate]);
     }
 
@@ -678,13 +581,7 @@ impl VelocityCommand {
         check_len(Self::PAYLOAD_LEN, p.len())?;
         let mut r = Reader { buf: p, pos: 0 };
         let [vx, vy, yaw_rate] = r.finite_arr::<3>("cmd_vel")?;
-        Ok(Self {
-            seq: h.seq,
-            stamp: h.stamp,
-            vx,
-            vy,
-            yaw_rate,
-        })
+        Ok(Self { seq: h.seq, stamp: h.stamp, vx, vy, yaw_rate })
     }
 }
 
@@ -711,16 +608,8 @@ pub struct Telemetry {
 impl Telemetry {
     /// Build from a name list (allocates; do it once, then update `values`).
     pub fn new<S: AsRef<str>>(names: &[S]) -> Self {
-        let joined = names
-            .iter()
-            .map(|s| s.as_ref())
-            .collect::<Vec<_>>()
-            .join("\n");
-        Self {
-            values: vec![0.0; names.len()],
-            names: joined,
-            ..Self::default()
-        }
+        let joined = names.iter().map(|s| s.as_ref()).collect::<Vec<_>>().join("\n");
+        Self { values: vec![0.0; names.len()], names: joined, ..Self::default() }
     }
 
     /// Channel names in order.
@@ -734,11 +623,7 @@ impl Telemetry {
     }
 
     fn name_count(&self) -> usize {
-        if self.names.is_empty() {
-            0
-        } else {
-            self.names.split('\n').count()
-        }
+        if self.names.is_empty() { 0 } else { self.names.split('\n').count() }
     }
 
     /// Payload size in bytes.
@@ -751,20 +636,9 @@ impl Telemetry {
     /// # Panics
     /// If the number of names differs from the number of values.
     pub fn encode_into(&self, buf: &mut Vec<u8>) {
-        assert_eq!(
-            self.name_count(),
-            self.values.len(),
-            "one telemetry value per name"
-        );
+        assert_eq!(self.name_count(), self.values.len(), "one telemetry value per name");
         let schema = fnv1a64(self.names.as_bytes());
-        write_header(
-            buf,
-            MessageKind::Telemetry,
-            self.seq,
-            self.stamp,
-            schema,
-            self.payload_len(),
-        );
+        write_header(buf, MessageKind::Telemetry, self.seq, self.stamp, schema, self.payload_len());
         buf.extend_from_slice(&self.tick.to_le_bytes());
         buf.extend_from_slice(&(self.names.len() as u32).to_le_bytes());
         buf.extend_from_slice(&(self.values.len() as u32).to_le_bytes());
@@ -776,32 +650,20 @@ impl Telemetry {
     pub fn decode(bytes: &[u8]) -> Result<Self, WireError> {
         let (h, p) = expect_kind(bytes, MessageKind::Telemetry)?;
         if p.len() < 16 {
-            return Err(WireError::LengthMismatch {
-                expected: 16,
-                actual: p.len(),
-            });
+            return Err(WireError::LengthMismatch { expected: 16, actual: p.len() });
         }
         let mut r = Reader { buf: p, pos: 0 };
         let tick = r.u64();
         let names_len = r.u32() as usize;
         let n = r.u32() as usize;
         check_len(16 + names_len + 8 * n, p.len())?;
-        let names = std::str::from_utf8(&p[16..16 + names_len])
-            .map_err(|_| WireError::InvalidNames("not UTF-8"))?
-            .to_owned();
+        let names =
+            std::str::from_utf8(&p[16..16 + names_len]).map_err(|_| WireError::InvalidNames("not UTF-8"))?.to_owned();
         r.pos = 16 + names_len;
         let values = (0..n).map(|_| r.f64()).collect();
-        let t = Self {
-            seq: h.seq,
-            stamp: h.stamp,
-            tick,
-            names,
-            values,
-        };
+        let t = Self { seq: h.seq, stamp: h.stamp, tick, names, values };
         if t.name_count() != n {
-            return Err(WireError::InvalidNames(
-                "name count differs from value count",
-            ));
+            return Err(WireError::InvalidNames("name count differs from value count"));
         }
         h.check_schema(fnv1a64(t.names.as_bytes()))?;
         Ok(t)
@@ -826,10 +688,7 @@ mod tests {
         let mut s = State::with_dims(9, 8, 2, 2);
         s.tick = 7;
         s.q[3] = 0.5;
-        s.contacts[1] = Contact {
-            active: true,
-            normal_force: 12.5,
-        };
+        s.contacts[1] = Contact { active: true, normal_force: 12.5 };
         let mut buf = Vec::new();
         s.encode_into(&mut buf);
         assert_eq!(buf.len(), HEADER_LEN + s.payload_len());
@@ -852,11 +711,7 @@ mod tests {
         for i in 0..n_f64 {
             let mut b = buf.clone();
             b[start + 8 * i..start + 8 * i + 8].copy_from_slice(&f64::NAN.to_le_bytes());
-            assert_eq!(
-                State::decode(&b).unwrap_err().code(),
-                "non_finite",
-                "slot {i}"
-            );
+            assert_eq!(State::decode(&b).unwrap_err().code(), "non_finite", "slot {i}");
         }
     }
 

@@ -66,7 +66,10 @@ fn docs_list_exactly_the_schema_keys() {
     let schema: Vec<&str> = SCHEMA.iter().map(|k| k.key).collect();
     let missing: Vec<&&str> = schema.iter().filter(|k| !docs.contains_key(**k)).collect();
     let extra: Vec<&String> = docs.keys().filter(|k| !schema.contains(&k.as_str())).collect();
-    assert!(missing.is_empty() && extra.is_empty(), "docs/config.md out of date: missing {missing:?}, not in SCHEMA {extra:?}");
+    assert!(
+        missing.is_empty() && extra.is_empty(),
+        "docs/config.md out of date: missing {missing:?}, not in SCHEMA {extra:?}"
+    );
 }
 
 #[test]
@@ -108,7 +111,10 @@ fn every_documented_key_is_accepted() {
                 Some(n) => (n, true),
                 None => (seg, false),
             };
-            cur = cur.get(name).unwrap_or_else(|| panic!("tests/fuzz_corpus/every_key.toml does not set `{}`", k.key)).clone();
+            cur = cur
+                .get(name)
+                .unwrap_or_else(|| panic!("tests/fuzz_corpus/every_key.toml does not set `{}`", k.key))
+                .clone();
             if array {
                 cur = cur.get(0).unwrap_or_else(|| panic!("`{}`: an empty array", k.key)).clone();
             }

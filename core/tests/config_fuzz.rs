@@ -8,14 +8,20 @@
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
-use stride_core::config::{ConfigError, LoadedConfig, RunConfig, apply_override, load_run_config, parse_toml_str, run::SCHEMA};
+use stride_core::config::{
+    ConfigError, LoadedConfig, RunConfig, apply_override, load_run_config, parse_toml_str, run::SCHEMA,
+};
 use stride_core::scheduler::build_controller;
 
 fn corpus() -> &'static [(PathBuf, String)] {
     static CORPUS: std::sync::OnceLock<Vec<(PathBuf, String)>> = std::sync::OnceLock::new();
     CORPUS.get_or_init(|| {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_corpus");
-        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect();
         files.sort();
         files.into_iter().map(|p| (p.clone(), std::fs::read_to_string(&p).unwrap())).collect()
     })
@@ -71,7 +77,13 @@ fn exercise_bytes(bytes: &[u8]) {
 fn toml_value() -> impl Strategy<Value = String> {
     let leaf = prop_oneof![
         any::<i64>().prop_map(|i| i.to_string()),
-        any::<f64>().prop_map(|f| if f.is_nan() { "nan".into() } else if f.is_infinite() { if f > 0.0 { "inf".into() } else { "-inf".into() } } else { format!("{f:?}") }),
+        any::<f64>().prop_map(|f| if f.is_nan() {
+            "nan".into()
+        } else if f.is_infinite() {
+            if f > 0.0 { "inf".into() } else { "-inf".into() }
+        } else {
+            format!("{f:?}")
+        }),
         Just("0".to_string()),
         Just("-0.0".to_string()),
         Just("nan".to_string()),
@@ -88,8 +100,10 @@ fn toml_value() -> impl Strategy<Value = String> {
     leaf.prop_recursive(3, 16, 4, |inner| {
         prop_oneof![
             prop::collection::vec(inner.clone(), 0..7).prop_map(|v| format!("[{}]", v.join(", "))),
-            prop::collection::vec(("[a-z_]{1,8}", inner), 0..4)
-                .prop_map(|kv| format!("{{ {} }}", kv.into_iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", "))),
+            prop::collection::vec(("[a-z_]{1,8}", inner), 0..4).prop_map(|kv| format!(
+                "{{ {} }}",
+                kv.into_iter().map(|(k, v)| format!("{k} = {v}")).collect::<Vec<_>>().join(", ")
+            )),
         ]
     })
 }

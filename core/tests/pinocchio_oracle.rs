@@ -33,7 +33,9 @@ fn assert_close(what: &str, got: &DMatrix<f64>, want: &DMatrix<f64>) {
     }
 }
 
-fn dm<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(m: &nalgebra::Matrix<f64, R, C, S>) -> DMatrix<f64> {
+fn dm<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> DMatrix<f64> {
     DMatrix::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
 }
 
@@ -51,8 +53,10 @@ fn stride_q(state: &Value, nq: usize) -> DVector<f64> {
 fn check_robot(name: &str) {
     let robot = Robot::load(&root().join("robots").join(name)).unwrap();
     let model = &robot.model;
-    let fixture: Value =
-        serde_json::from_str(&std::fs::read_to_string(root().join("tests/fixtures").join(format!("{name}.json"))).unwrap()).unwrap();
+    let fixture: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("tests/fixtures").join(format!("{name}.json"))).unwrap(),
+    )
+    .unwrap();
     assert_eq!(fixture["nv"].as_u64().unwrap() as usize, model.nv);
     let names: Vec<&str> = fixture["joint_names"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
     assert_eq!(names, model.actuated_joint_names().collect::<Vec<_>>(), "joint order");
@@ -92,7 +96,9 @@ fn check_robot(name: &str) {
             assert_close(&at(&format!("{} jacobian", contact.name)), &dm(&jac), &matrix(&want["jacobian"]));
             let acc = contact.jdot_v(model, &data).to_vector6();
             assert_close(&at(&format!("{} jdot_v", contact.name)), &dm(&acc), &dm(&vector(&want["jdot_v"])));
-            if let Some(local) = want.get("jacobian_local").filter(|_| contact.geometry == stride_core::robot::ContactGeometry::Point) {
+            if let Some(local) =
+                want.get("jacobian_local").filter(|_| contact.geometry == stride_core::robot::ContactGeometry::Point)
+            {
                 frame_jacobian(model, &data, contact.frame, ReferenceFrame::Local, &mut jac);
                 assert_close(&at(&format!("{} local jacobian", contact.name)), &dm(&jac), &matrix(local));
             }

@@ -8,7 +8,7 @@ use nalgebra::DVector;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use stride_core::qp::testing::{fill_random_problem, friction_cone_problem};
-use stride_core::qp::{make_solver, ActiveSetSolver, QpBackend, QpProblem, QpSolver};
+use stride_core::qp::{ActiveSetSolver, QpBackend, QpProblem, QpSolver, make_solver};
 
 struct Counting;
 

@@ -42,11 +42,36 @@ fn robot_with_contact(dir: &Path, contact: &str) -> PathBuf {
 fn malformed_contacts_are_refused_with_file_line_and_key() {
     let tmp = std::env::temp_dir().join(format!("stride-robot-toml-{}", std::process::id()));
     let cases = [
-        ("ball_without_radius", "name = \"left_foot\"\nkind = \"ball\"\nframe = \"left_foot\"", "contacts[0].radius", "radius > 0"),
-        ("ball_with_axis", "name = \"left_foot\"\nkind = \"ball\"\nframe = \"left_foot\"\nradius = 0.03\naxis = [0.0, 1.0, 0.0]", "contacts[0].radius", "takes no axis"),
-        ("ball_negative", "name = \"left_foot\"\nkind = \"ball\"\nframe = \"left_foot\"\nradius = -0.03", "contacts[0].radius", "radius > 0"),
-        ("point_with_radius", "name = \"left_foot\"\nkind = \"point\"\nframe = \"left_foot\"\nradius = 0.03", "contacts[0].radius", "takes no radius"),
-        ("wheel_without_axis", "name = \"left_foot\"\nkind = \"wheel\"\nframe = \"left_foot\"\nradius = 0.03", "contacts[0].radius", "non-zero axis"),
+        (
+            "ball_without_radius",
+            "name = \"left_foot\"\nkind = \"ball\"\nframe = \"left_foot\"",
+            "contacts[0].radius",
+            "radius > 0",
+        ),
+        (
+            "ball_with_axis",
+            "name = \"left_foot\"\nkind = \"ball\"\nframe = \"left_foot\"\nradius = 0.03\naxis = [0.0, 1.0, 0.0]",
+            "contacts[0].radius",
+            "takes no axis",
+        ),
+        (
+            "ball_negative",
+            "name = \"left_foot\"\nkind = \"ball\"\nframe = \"left_foot\"\nradius = -0.03",
+            "contacts[0].radius",
+            "radius > 0",
+        ),
+        (
+            "point_with_radius",
+            "name = \"left_foot\"\nkind = \"point\"\nframe = \"left_foot\"\nradius = 0.03",
+            "contacts[0].radius",
+            "takes no radius",
+        ),
+        (
+            "wheel_without_axis",
+            "name = \"left_foot\"\nkind = \"wheel\"\nframe = \"left_foot\"\nradius = 0.03",
+            "contacts[0].radius",
+            "non-zero axis",
+        ),
         ("unknown_kind", "name = \"left_foot\"\nkind = \"sphere\"\nframe = \"left_foot\"", "contacts[0].kind", "ball"),
     ];
     for (name, contact, key, what) in cases {

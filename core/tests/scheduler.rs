@@ -82,7 +82,11 @@ fn stages_run_at_their_rates_and_torques_are_clamped() {
 fn a_panicking_plugin_means_safe_mode_with_its_name_recorded() {
     let robot = robot();
     let ticks = Arc::new(AtomicU64::new(0));
-    let mut c = Controller::new(robot.clone(), vec![slot("exploder", 1, Probe { ticks: ticks.clone(), panic_at: Some(10), torque: 5.0 })], 1000.0);
+    let mut c = Controller::new(
+        robot.clone(),
+        vec![slot("exploder", 1, Probe { ticks: ticks.clone(), panic_at: Some(10), torque: 5.0 })],
+        1000.0,
+    );
     let mut state = standing_state(&robot);
     for k in 0..20 {
         state.tick = k;
@@ -105,14 +109,22 @@ fn a_panicking_plugin_means_safe_mode_with_its_name_recorded() {
 #[test]
 fn non_finite_commands_and_states_never_reach_a_motor() {
     let robot = robot();
-    let mut c = Controller::new(robot.clone(), vec![slot("nan", 1, Probe { ticks: Arc::new(AtomicU64::new(0)), panic_at: None, torque: f64::NAN })], 1000.0);
+    let mut c = Controller::new(
+        robot.clone(),
+        vec![slot("nan", 1, Probe { ticks: Arc::new(AtomicU64::new(0)), panic_at: None, torque: f64::NAN })],
+        1000.0,
+    );
     let state = standing_state(&robot);
     let cmd = c.update(&state, OperatorCommand::default());
     assert_eq!(cmd.mode, CommandMode::Damping);
     assert!(cmd.tau_ff.iter().all(|t| t.is_finite()));
     assert_eq!(c.faults[0].source, "command");
 
-    let mut c = Controller::new(robot.clone(), vec![slot("ok", 1, Probe { ticks: Arc::new(AtomicU64::new(0)), panic_at: None, torque: 1.0 })], 1000.0);
+    let mut c = Controller::new(
+        robot.clone(),
+        vec![slot("ok", 1, Probe { ticks: Arc::new(AtomicU64::new(0)), panic_at: None, torque: 1.0 })],
+        1000.0,
+    );
     let mut bad = standing_state(&robot);
     bad.v[3] = f64::INFINITY;
     assert_eq!(c.update(&bad, OperatorCommand::default()).mode, CommandMode::Damping);

@@ -12,10 +12,8 @@ fn dir() -> PathBuf {
 }
 
 fn manifest() -> Value {
-    serde_json::from_str(
-        &std::fs::read_to_string(dir().join("manifest.json")).expect("tests/wire/manifest.json"),
-    )
-    .unwrap()
+    serde_json::from_str(&std::fs::read_to_string(dir().join("manifest.json")).expect("tests/wire/manifest.json"))
+        .unwrap()
 }
 
 fn f(v: &Value) -> f64 {
@@ -27,8 +25,7 @@ fn f(v: &Value) -> f64 {
 /// exactly by re-encoding.
 fn same(a: f64, b: f64) -> bool {
     (a.is_nan() && b.is_nan())
-        || (a.is_sign_negative() == b.is_sign_negative()
-            && (a == b || (a - b).abs() <= 4.0 * f64::EPSILON * b.abs()))
+        || (a.is_sign_negative() == b.is_sign_negative() && (a == b || (a - b).abs() <= 4.0 * f64::EPSILON * b.abs()))
 }
 
 fn vec_eq(got: &[f64], want: &Value) -> bool {
@@ -52,10 +49,7 @@ fn decode(kind: &str, bytes: &[u8]) -> Result<Vec<u8>, WireError> {
 fn schema_of_manifest() {
     let m = manifest();
     let names: Vec<String> = serde_json::from_value(m["joint_names"].clone()).unwrap();
-    assert_eq!(
-        format!("{:016x}", schema_hash(&names)),
-        m["schema"].as_str().unwrap()
-    );
+    assert_eq!(format!("{:016x}", schema_hash(&names)), m["schema"].as_str().unwrap());
     assert_eq!(m["wire_version"].as_u64().unwrap(), u64::from(VERSION));
 }
 
@@ -63,12 +57,7 @@ fn schema_of_manifest() {
 fn golden_valid_files_decode_to_manifest_values_and_reencode() {
     let m = manifest();
     let mut n = 0;
-    for case in m["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|c| c["expect"] == "ok")
-    {
+    for case in m["cases"].as_array().unwrap().iter().filter(|c| c["expect"] == "ok") {
         let file = case["file"].as_str().unwrap();
         let bytes = std::fs::read(dir().join(file)).unwrap();
         let v = &case["value"];
@@ -95,28 +84,17 @@ fn golden_valid_files_decode_to_manifest_values_and_reencode() {
             "command" => {
                 let c = Command::decode(&bytes).unwrap();
                 assert_eq!(c.answers_tick, v["answers_tick"].as_u64().unwrap());
-                let mode = if c.mode == CommandMode::Torque {
-                    "torque"
-                } else {
-                    "damping"
-                };
+                let mode = if c.mode == CommandMode::Torque { "torque" } else { "damping" };
                 assert_eq!(mode, v["mode"].as_str().unwrap());
-                for (name, got) in [
-                    ("tau_ff", &c.tau_ff),
-                    ("q_des", &c.q_des),
-                    ("qd_des", &c.qd_des),
-                    ("kp", &c.kp),
-                    ("kd", &c.kd),
-                ] {
+                for (name, got) in
+                    [("tau_ff", &c.tau_ff), ("q_des", &c.q_des), ("qd_des", &c.qd_des), ("kp", &c.kp), ("kd", &c.kd)]
+                {
                     assert!(vec_eq(got, &v[name]), "{file}: {name}");
                 }
             }
             "cmd_vel" => {
                 let c = VelocityCommand::decode(&bytes).unwrap();
-                assert!(vec_eq(
-                    &[c.vx, c.vy, c.yaw_rate],
-                    &serde_json::json!([v["vx"], v["vy"], v["yaw_rate"]])
-                ));
+                assert!(vec_eq(&[c.vx, c.vy, c.yaw_rate], &serde_json::json!([v["vx"], v["vy"], v["yaw_rate"]])));
             }
             "telemetry" => {
                 let t = Telemetry::decode(&bytes).unwrap();
@@ -138,20 +116,11 @@ fn golden_valid_files_decode_to_manifest_values_and_reencode() {
 fn golden_malformed_files_rejected_with_shared_codes() {
     let m = manifest();
     let mut n = 0;
-    for case in m["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|c| c["expect"] != "ok")
-    {
+    for case in m["cases"].as_array().unwrap().iter().filter(|c| c["expect"] != "ok") {
         let file = case["file"].as_str().unwrap();
         let bytes = std::fs::read(dir().join(file)).unwrap();
         let err = decode(case["kind"].as_str().unwrap(), &bytes).expect_err(file);
-        assert_eq!(
-            err.code(),
-            case["expect"].as_str().unwrap(),
-            "{file}: {err}"
-        );
+        assert_eq!(err.code(), case["expect"].as_str().unwrap(), "{file}: {err}");
         n += 1;
     }
     assert!(n >= 20, "only {n} malformed golden files");
@@ -167,12 +136,7 @@ fn bit_flips_and_truncations_never_panic() {
         rng_state ^= rng_state << 17;
         rng_state
     };
-    for case in m["cases"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter(|c| c["expect"] == "ok")
-    {
+    for case in m["cases"].as_array().unwrap().iter().filter(|c| c["expect"] == "ok") {
         let bytes = std::fs::read(dir().join(case["file"].as_str().unwrap())).unwrap();
         let kind = case["kind"].as_str().unwrap();
         for n in 0..bytes.len() {

@@ -96,7 +96,15 @@ struct Row {
 
 impl Row {
     /// The row of `sweeps` (one per perturbation) of pushes lasting `duration_s`.
-    fn new(direction: Direction, adapt_timing: bool, after_touchdown_s: f64, push_at_s: f64, unpushed_survives: bool, sweeps: &[Sweep], duration_s: f64) -> Row {
+    fn new(
+        direction: Direction,
+        adapt_timing: bool,
+        after_touchdown_s: f64,
+        push_at_s: f64,
+        unpushed_survives: bool,
+        sweeps: &[Sweep],
+        duration_s: f64,
+    ) -> Row {
         let variant_impulses_ns: Vec<f64> = sweeps.iter().map(|s| s.max_force * duration_s).collect();
         Row {
             direction,
@@ -141,13 +149,15 @@ fn first_touchdown(telemetry: &Path, at: f64) -> Result<Touchdown, Failure> {
     let mut reader = csv::Reader::from_path(telemetry).map_err(|e| bad(&e))?;
     let header = reader.headers().map_err(|e| bad(&e))?.clone();
     let column = |name: &str| header.iter().position(|c| c == name).ok_or_else(|| bad(&format!("no `{name}` column")));
-    let cols: Vec<usize> = ["t", "steps", "left_foot_stance", "com_x", "com_y"].map(column).into_iter().collect::<Result<_, _>>()?;
+    let cols: Vec<usize> =
+        ["t", "steps", "left_foot_stance", "com_x", "com_y"].map(column).into_iter().collect::<Result<_, _>>()?;
     let mut last_steps = None;
     // CoM at the last two touchdowns, oldest first.
     let mut earlier: [Option<[f64; 2]>; 2] = [None, None];
     for record in reader.records() {
         let record = record.map_err(|e| bad(&e))?;
-        let v: Vec<f64> = cols.iter().map(|&i| record.get(i).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)).collect();
+        let v: Vec<f64> =
+            cols.iter().map(|&i| record.get(i).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)).collect();
         let (t, steps, com) = (v[0], v[1], [v[3], v[4]]);
         if last_steps.is_some_and(|l| steps > l) {
             if t >= at {
@@ -163,9 +173,24 @@ fn first_touchdown(telemetry: &Path, at: f64) -> Result<Touchdown, Failure> {
 }
 
 /// One trial: did the robot walk `duration` seconds without falling, pushed with `force` from `at`?
-fn recovers(o: &PushBenchOptions, planner: usize, adapt: bool, force: [f64; 3], at: f64, duration: f64, dir: &Path) -> Result<bool, Failure> {
-    let port = std::net::TcpListener::bind("127.0.0.1:0").map_err(|e| Failure::Failed(e.to_string()))?.local_addr().map_err(|e| Failure::Failed(e.to_string()))?.port();
-    let push = format!("scenario.push=[{{ at_s = {at}, force_n = [{}, {}, {}], duration_s = {} }}]", force[0], force[1], force[2], o.duration_s);
+fn recovers(
+    o: &PushBenchOptions,
+    planner: usize,
+    adapt: bool,
+    force: [f64; 3],
+    at: f64,
+    duration: f64,
+    dir: &Path,
+) -> Result<bool, Failure> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .map_err(|e| Failure::Failed(e.to_string()))?
+        .local_addr()
+        .map_err(|e| Failure::Failed(e.to_string()))?
+        .port();
+    let push = format!(
+        "scenario.push=[{{ at_s = {at}, force_n = [{}, {}, {}], duration_s = {} }}]",
+        force[0], force[1], force[2], o.duration_s
+    );
     let status = Command::new(std::env::current_exe().map_err(|e| Failure::Failed(e.to_string()))?)
         .args(["run", "--quiet", "--out"])
         .arg(dir)
@@ -174,7 +199,12 @@ fn recovers(o: &PushBenchOptions, planner: usize, adapt: bool, force: [f64; 3], 
         .args(["--set", &push])
         .args(o.overrides.iter().flat_map(|kv| ["--set", kv.as_str()]))
         .args(["--set", &format!("stages[{planner}].params.adapt_timing={adapt}")])
-        .args(["--set", &format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"), "--set", &format!("bridge.id=\"push-bench-{port}\"")])
+        .args([
+            "--set",
+            &format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"),
+            "--set",
+            &format!("bridge.id=\"push-bench-{port}\""),
+        ])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .status()
@@ -212,7 +242,14 @@ struct Sweep {
 /// One sweep: pushes of `o.force_step`, 2·`o.force_step`, … up to `o.max_force` at `at`, until the
 /// first fall (walking is chaotic, so recoverability is not monotone in the impulse and a
 /// bisection would report a lucky value). Trial folders are `<out>/<tag>-NN`, removed after use.
-fn sweep(o: &PushBenchOptions, planner: usize, adapt: bool, unit: [f64; 3], at: f64, tag: &str) -> Result<Sweep, Failure> {
+fn sweep(
+    o: &PushBenchOptions,
+    planner: usize,
+    adapt: bool,
+    unit: [f64; 3],
+    at: f64,
+    tag: &str,
+) -> Result<Sweep, Failure> {
     let steps = (o.max_force / o.force_step).floor().max(1.0) as usize;
     let mut max_force = 0.0;
     for k in 1..=steps {
@@ -253,11 +290,23 @@ fn parallel<T: Send>(n: usize, jobs: usize, work: impl Fn(usize) -> T + Sync) ->
 }
 
 pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
-    if !(o.force_step > 0.0 && o.force_step.is_finite() && o.max_force >= o.force_step && o.max_force.is_finite() && o.duration_s > 0.0) {
-        return Err(Failure::BadInput(format!("need 0 < --force-step ≤ --max-force and --push-duration > 0 (got {}, {}, {})", o.force_step, o.max_force, o.duration_s)));
+    if !(o.force_step > 0.0
+        && o.force_step.is_finite()
+        && o.max_force >= o.force_step
+        && o.max_force.is_finite()
+        && o.duration_s > 0.0)
+    {
+        return Err(Failure::BadInput(format!(
+            "need 0 < --force-step ≤ --max-force and --push-duration > 0 (got {}, {}, {})",
+            o.force_step, o.max_force, o.duration_s
+        )));
     }
     if !(1..=PERTURBATIONS.len()).contains(&o.variants) {
-        return Err(Failure::BadInput(format!("--variants is how many perturbed sweeps a row has, 1 to {} (got {})", PERTURBATIONS.len(), o.variants)));
+        return Err(Failure::BadInput(format!(
+            "--variants is how many perturbed sweeps a row has, 1 to {} (got {})",
+            PERTURBATIONS.len(),
+            o.variants
+        )));
     }
     if o.offsets.iter().any(|t| !(t.is_finite() && *t >= 0.0)) {
         return Err(Failure::BadInput(format!("--offsets are times after a touchdown, ≥ 0 s (got {:?})", o.offsets)));
@@ -265,9 +314,16 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     let planner = planner_index(&o.config)?;
     std::fs::create_dir_all(&o.out).map_err(|e| Failure::Failed(e.to_string()))?;
     // Rows and references are independent lockstep runs: the results do not depend on how many run at once.
-    let references = parallel(2, o.jobs, |i| reference(&o, planner, i == 0)).into_iter().collect::<Result<Vec<_>, _>>()?;
+    let references =
+        parallel(2, o.jobs, |i| reference(&o, planner, i == 0)).into_iter().collect::<Result<Vec<_>, _>>()?;
     for (adapt, (survives, step)) in [true, false].iter().zip(&references) {
-        eprintln!("adapt_timing {adapt:>5}: pushed step begins at {:.3} s on the {} foot, heading {:.3} rad; the unpushed walk {}", step.time, if step.left_stance { "left" } else { "right" }, step.yaw, if *survives { "survives" } else { "falls" });
+        eprintln!(
+            "adapt_timing {adapt:>5}: pushed step begins at {:.3} s on the {} foot, heading {:.3} rad; the unpushed walk {}",
+            step.time,
+            if step.left_stance { "left" } else { "right" },
+            step.yaw,
+            if *survives { "survives" } else { "falls" }
+        );
     }
     let mut rows = Vec::new();
     for direction in Direction::ALL {
@@ -284,8 +340,21 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
         if !survives {
             return Ok(Sweep { max_force: 0.0, at_limit: false, trials: 0 });
         }
-        let sw = sweep(&o, planner, adapt, direction.unit(&step, yaw_offset), step.time + offset + time_offset, &format!("sweep{i:03}"))?;
-        eprintln!("{} +{offset:.2} s, adapt_timing {adapt:>5}, variant {}: {:.1} N·s{}", direction.label(), i % o.variants, sw.max_force * o.duration_s, if sw.at_limit { " (limit)" } else { "" });
+        let sw = sweep(
+            &o,
+            planner,
+            adapt,
+            direction.unit(&step, yaw_offset),
+            step.time + offset + time_offset,
+            &format!("sweep{i:03}"),
+        )?;
+        eprintln!(
+            "{} +{offset:.2} s, adapt_timing {adapt:>5}, variant {}: {:.1} N·s{}",
+            direction.label(),
+            i % o.variants,
+            sw.max_force * o.duration_s,
+            if sw.at_limit { " (limit)" } else { "" }
+        );
         Ok(sw)
     })
     .into_iter()
@@ -293,28 +362,54 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     let rows: Vec<Row> = rows
         .iter()
         .zip(sweeps.chunks(o.variants))
-        .map(|(&(direction, offset, adapt, (survives, step)), sw)| Row::new(direction, adapt, offset, step.time + offset, survives, sw, o.duration_s))
+        .map(|(&(direction, offset, adapt, (survives, step)), sw)| {
+            Row::new(direction, adapt, offset, step.time + offset, survives, sw, o.duration_s)
+        })
         .collect();
     let table = report(&rows);
     std::fs::write(o.out.join("push_sweep.md"), &table).map_err(|e| Failure::Failed(e.to_string()))?;
-    std::fs::write(o.out.join("push_sweep.json"), serde_json::to_string_pretty(&rows).expect("json")).map_err(|e| Failure::Failed(e.to_string()))?;
+    std::fs::write(o.out.join("push_sweep.json"), serde_json::to_string_pretty(&rows).expect("json"))
+        .map_err(|e| Failure::Failed(e.to_string()))?;
     println!("{table}");
-    let _ = Command::new(crate::run::bridge::python(None)).arg("tools/push_plot.py").arg(o.out.join("push_sweep.json")).status();
+    let _ = Command::new(crate::run::bridge::python(None))
+        .arg("tools/push_plot.py")
+        .arg(o.out.join("push_sweep.json"))
+        .status();
     Ok(())
 }
 
 /// The table, and per direction the adapted/fixed ratio at each phase and over the worst phase.
 fn report(rows: &[Row]) -> String {
-    let mut table = String::from("| direction | push after touchdown [s] | adapt_timing | push at [s] | max recovered impulse [N·s] | walk without a push | trials |\n|---|---|---|---|---|---|---|\n");
+    let mut table = String::from(
+        "| direction | push after touchdown [s] | adapt_timing | push at [s] | max recovered impulse [N·s] | walk without a push | trials |\n|---|---|---|---|---|---|---|\n",
+    );
     for r in rows {
         let unpushed = if r.unpushed_survives { "survives" } else { "falls" };
-        let variants = if r.variant_impulses_ns.len() > 1 { format!(" ({})", r.variant_impulses_ns.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(", ")) } else { String::new() };
-        table += &format!("| {} | {:.2} | {} | {:.3} | {:.1}{}{variants} | {unpushed} | {} |\n", r.direction.label(), r.after_touchdown_s, r.adapt_timing, r.push_at_s, r.max_impulse_ns, if r.at_limit { "+" } else { "" }, r.trials);
+        let variants = if r.variant_impulses_ns.len() > 1 {
+            format!(" ({})", r.variant_impulses_ns.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(", "))
+        } else {
+            String::new()
+        };
+        table += &format!(
+            "| {} | {:.2} | {} | {:.3} | {:.1}{}{variants} | {unpushed} | {} |\n",
+            r.direction.label(),
+            r.after_touchdown_s,
+            r.adapt_timing,
+            r.push_at_s,
+            r.max_impulse_ns,
+            if r.at_limit { "+" } else { "" },
+            r.trials
+        );
     }
-    let ratio = |on: f64, off: f64| if off > 0.0 { format!("{:.2}", on / off) } else { "undefined (fixed timing recovers nothing)".to_string() };
+    let ratio = |on: f64, off: f64| {
+        if off > 0.0 { format!("{:.2}", on / off) } else { "undefined (fixed timing recovers nothing)".to_string() }
+    };
     for direction in Direction::ALL {
         let sel = |adapt: bool| rows.iter().filter(move |r| r.direction == direction && r.adapt_timing == adapt);
-        let phases: Vec<String> = sel(true).zip(sel(false)).map(|(a, f)| format!("+{:.2} s: {}", a.after_touchdown_s, ratio(a.max_impulse_ns, f.max_impulse_ns))).collect();
+        let phases: Vec<String> = sel(true)
+            .zip(sel(false))
+            .map(|(a, f)| format!("+{:.2} s: {}", a.after_touchdown_s, ratio(a.max_impulse_ns, f.max_impulse_ns)))
+            .collect();
         let worst = |adapt: bool| sel(adapt).map(|r| r.max_impulse_ns).fold(f64::INFINITY, f64::min);
         // Walking is chaotic: one phase's first fall can be early or late by luck, the mean over phases less so.
         let mean = |adapt: bool| sel(adapt).map(|r| r.max_impulse_ns).sum::<f64>() / sel(adapt).count().max(1) as f64;
@@ -337,7 +432,11 @@ mod tests {
 
     #[test]
     fn a_row_is_the_mean_of_its_perturbed_sweeps() {
-        let sweeps = [Sweep { max_force: 110.0, at_limit: false, trials: 12 }, Sweep { max_force: 80.0, at_limit: false, trials: 9 }, Sweep { max_force: 200.0, at_limit: true, trials: 20 }];
+        let sweeps = [
+            Sweep { max_force: 110.0, at_limit: false, trials: 12 },
+            Sweep { max_force: 80.0, at_limit: false, trials: 9 },
+            Sweep { max_force: 200.0, at_limit: true, trials: 20 },
+        ];
         let row = Row::new(Direction::AwayFromStance, true, 0.02, 6.04, true, &sweeps, 0.1);
         assert!((row.max_impulse_ns - 13.0).abs() < 1e-12, "{row:?}");
         assert_eq!(row.variant_impulses_ns.len(), 3);

@@ -12,7 +12,12 @@ use stride_zenoh::{Keys, TelemetrySubscriber, TransportError, open_session};
 
 /// A session that listens nowhere and connects to `connect`.
 fn client_transport(connect: &str, key_prefix: &str) -> TransportConfig {
-    TransportConfig { listen: Vec::new(), connect: vec![connect.to_string()], key_prefix: key_prefix.to_string(), ..TransportConfig::default() }
+    TransportConfig {
+        listen: Vec::new(),
+        connect: vec![connect.to_string()],
+        key_prefix: key_prefix.to_string(),
+        ..TransportConfig::default()
+    }
 }
 
 pub struct MonitorOptions {
@@ -28,10 +33,14 @@ pub struct MonitorOptions {
 
 pub fn monitor(o: MonitorOptions) -> Result<(), Failure> {
     let transport = client_transport(&o.connect, &o.key_prefix);
-    let session = open_session(&transport).map_err(|e| Failure::BadInput(format!("cannot open a zenoh session to {}: {e}", o.connect)))?;
+    let session = open_session(&transport)
+        .map_err(|e| Failure::BadInput(format!("cannot open a zenoh session to {}: {e}", o.connect)))?;
     let keys = Keys::of(&transport, &o.robot);
     let sub = TelemetrySubscriber::declare(&session, &keys, 256).map_err(|e| Failure::Failed(e.to_string()))?;
-    let events = session.declare_subscriber(format!("{}/controller/event", keys.root)).wait().map_err(|e| Failure::Failed(e.to_string()))?;
+    let events = session
+        .declare_subscriber(format!("{}/controller/event", keys.root))
+        .wait()
+        .map_err(|e| Failure::Failed(e.to_string()))?;
     let tty = std::io::stdout().is_terminal() && !o.once;
     let mut first: Option<(Instant, u64)> = None;
     let mut last_print = Instant::now();
@@ -41,7 +50,11 @@ pub fn monitor(o: MonitorOptions) -> Result<(), Failure> {
         let t = match sub.recv_timeout(o.timeout) {
             Ok(t) => t,
             Err(TransportError::Timeout(_)) => {
-                return Err(Failure::Failed(format!("no telemetry on {} for {:?}: is a controller running there?", keys.telemetry(), o.timeout)));
+                return Err(Failure::Failed(format!(
+                    "no telemetry on {} for {:?}: is a controller running there?",
+                    keys.telemetry(),
+                    o.timeout
+                )));
             }
             Err(e) => return Err(Failure::Failed(e.to_string())),
         };
@@ -72,10 +85,26 @@ pub fn monitor(o: MonitorOptions) -> Result<(), Failure> {
 /// One screen of the live view.
 fn render(robot: &str, t: &Telemetry, rate: f64, last_error: &str) -> String {
     let get = |n: &str| t.get(n).unwrap_or(f64::NAN);
-    let mut s = format!("stride monitor — {robot}   t = {:.3} s   tick {}   tick rate {:.0} Hz\n", t.stamp, t.tick, rate);
-    s += &format!("tick latency {:.1} µs   safe mode: {}   faults: {}\n", get("tick_us"), if get("safe_mode") > 0.5 { "ON" } else { "off" }, get("faults"));
-    s += &format!("base position [{:.3}, {:.3}, {:.3}] m   velocity [{:.2}, {:.2}, {:.2}] m/s   command [{:.2}, {:.2}, {:.2}]\n",
-        get("base_x"), get("base_y"), get("base_z"), get("base_vx"), get("base_vy"), get("base_vz"), get("cmd_vx"), get("cmd_vy"), get("cmd_yaw_rate"));
+    let mut s =
+        format!("stride monitor — {robot}   t = {:.3} s   tick {}   tick rate {:.0} Hz\n", t.stamp, t.tick, rate);
+    s += &format!(
+        "tick latency {:.1} µs   safe mode: {}   faults: {}\n",
+        get("tick_us"),
+        if get("safe_mode") > 0.5 { "ON" } else { "off" },
+        get("faults")
+    );
+    s += &format!(
+        "base position [{:.3}, {:.3}, {:.3}] m   velocity [{:.2}, {:.2}, {:.2}] m/s   command [{:.2}, {:.2}, {:.2}]\n",
+        get("base_x"),
+        get("base_y"),
+        get("base_z"),
+        get("base_vx"),
+        get("base_vy"),
+        get("base_vz"),
+        get("cmd_vx"),
+        get("cmd_vy"),
+        get("cmd_yaw_rate")
+    );
     s += "stage latency (µs):";
     for name in t.names().filter(|n| n.ends_with("_us") && *n != "tick_us") {
         s += &format!("  {} {:.1}", name.trim_end_matches("_us"), get(name));
@@ -106,7 +135,8 @@ pub fn cmd_vel(o: CmdVelOptions) -> Result<(), Failure> {
         return Err(Failure::BadInput("velocity must be finite".into()));
     }
     let transport = client_transport(&o.connect, &o.key_prefix);
-    let session = open_session(&transport).map_err(|e| Failure::BadInput(format!("cannot open a zenoh session to {}: {e}", o.connect)))?;
+    let session = open_session(&transport)
+        .map_err(|e| Failure::BadInput(format!("cannot open a zenoh session to {}: {e}", o.connect)))?;
     let key = Keys::of(&transport, &o.robot).cmd_vel();
     let start = Instant::now();
     let mut buf = Vec::new();

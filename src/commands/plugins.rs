@@ -6,7 +6,10 @@ use stride_core::plugin::PluginLoader;
 
 pub fn run(extra: &[PathBuf]) -> Result<(), Failure> {
     let loader = PluginLoader::discover(extra);
-    println!("search path: {}", loader.search_path.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(":"));
+    println!(
+        "search path: {}",
+        loader.search_path.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(":")
+    );
     for p in &loader.plugins {
         println!("{} {} ({})", p.manifest.crate_name, p.manifest.version, p.path.display());
         println!("  built with {}", p.record);

@@ -56,7 +56,9 @@ fn rows(m: &DMatrix<f64>) -> Value {
     json!((0..m.nrows()).map(|i| m.row(i).iter().copied().collect::<Vec<_>>()).collect::<Vec<_>>())
 }
 
-fn dyn_matrix<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(m: &nalgebra::Matrix<f64, R, C, S>) -> Value {
+fn dyn_matrix<R: nalgebra::Dim, C: nalgebra::Dim, S: nalgebra::RawStorage<f64, R, C>>(
+    m: &nalgebra::Matrix<f64, R, C, S>,
+) -> Value {
     rows(&DMatrix::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)]))
 }
 
@@ -64,7 +66,13 @@ fn list(v: &DVector<f64>) -> Value {
     json!(v.iter().copied().collect::<Vec<_>>())
 }
 
-fn inspect(path: &Path, q: Option<String>, v: Option<String>, a: Option<String>, json_out: bool) -> Result<(), Failure> {
+fn inspect(
+    path: &Path,
+    q: Option<String>,
+    v: Option<String>,
+    a: Option<String>,
+    json_out: bool,
+) -> Result<(), Failure> {
     let robot = Robot::load(path).map_err(|e| Failure::BadInput(e.to_string()))?;
     let model = &robot.model;
     let q = match q {
@@ -143,7 +151,12 @@ fn print_summary(robot: &Robot) {
     }
     println!("  bodies (fixed links merged)");
     for (joint, inertia) in model.joints.iter().zip(&model.inertias).skip(1) {
-        let links: Vec<&str> = model.frames.iter().filter(|f| model.joint_id(&joint.name) == Some(f.parent_joint)).map(|f| f.name.as_str()).collect();
+        let links: Vec<&str> = model
+            .frames
+            .iter()
+            .filter(|f| model.joint_id(&joint.name) == Some(f.parent_joint))
+            .map(|f| f.name.as_str())
+            .collect();
         println!("    {:<20} {:>8.3} kg  ({})", joint.name, inertia.mass, links.join(", "));
     }
     println!("  contacts");

@@ -16,14 +16,16 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 use stride_core::config::run::{BridgeKind, BridgeMode};
-use stride_core::control::Stage;
 use stride_core::config::{LoadedConfig, load_run_config};
+use stride_core::control::Stage;
 use stride_core::scheduler::safety::Fault;
 use stride_core::scheduler::telemetry::telemetry_queue;
 use stride_core::scheduler::{Controller, Scenario, build_controller};
 use stride_core::wire::{self, State};
 use stride_zenoh::zenoh::Wait;
-use stride_zenoh::{BridgeLink, CmdVelSubscriber, ConfigQueryable, Keys, TelemetryPublisher, TransportError, open_session};
+use stride_zenoh::{
+    BridgeLink, CmdVelSubscriber, ConfigQueryable, Keys, TelemetryPublisher, TransportError, open_session,
+};
 
 /// Options of `stride run`.
 pub struct RunOptions {
@@ -53,13 +55,20 @@ pub fn run(opts: RunOptions) -> Result<(), Failure> {
     }
     let loaded = load_run_config(&opts.config, &overrides).map_err(|e| Failure::BadInput(e.to_string()))?;
     let (mut controller, _loader) = build_controller(&loaded).map_err(|e| Failure::BadInput(e.to_string()))?;
-    let dir = folder::create(opts.out.as_deref(), &opts.config).map_err(|e| Failure::Failed(format!("cannot create the run folder: {e}")))?;
-    std::fs::write(dir.join("config.toml"), &loaded.text).map_err(|e| Failure::Failed(format!("cannot save the config: {e}")))?;
+    let dir = folder::create(opts.out.as_deref(), &opts.config)
+        .map_err(|e| Failure::Failed(format!("cannot create the run folder: {e}")))?;
+    std::fs::write(dir.join("config.toml"), &loaded.text)
+        .map_err(|e| Failure::Failed(format!("cannot save the config: {e}")))?;
     let outcome = run_loop(&loaded, &mut controller, &dir, &opts);
     let (end, stats, extra) = match outcome {
         Ok(x) => x,
         Err(e) => {
-            controller.enter_safe_mode(Fault { tick: controller.ticks, time_s: 0.0, source: "run".into(), message: e.clone() });
+            controller.enter_safe_mode(Fault {
+                tick: controller.ticks,
+                time_s: 0.0,
+                source: "run".into(),
+                message: e.clone(),
+            });
             (End::Faulted, RunStats::default(), json!({}))
         }
     };
@@ -75,7 +84,12 @@ pub fn run(opts: RunOptions) -> Result<(), Failure> {
         End::Completed if controller.faults.is_empty() => Ok(()),
         End::Interrupted => Err(Failure::Failed(format!("interrupted; run folder {}", dir.display()))),
         _ => {
-            let why = controller.faults.iter().map(|f| format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message)).collect::<Vec<_>>().join("; ");
+            let why = controller
+                .faults
+                .iter()
+                .map(|f| format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message))
+                .collect::<Vec<_>>()
+                .join("; ");
             Err(Failure::Failed(format!("run failed, safe mode: {why}; run folder {}", dir.display())))
         }
     }
@@ -84,7 +98,10 @@ pub fn run(opts: RunOptions) -> Result<(), Failure> {
 /// The plots of the run folder (`report/`), by `tools/report.py`; a missing
 /// Python or plotting library only costs the plots, never the run's data.
 fn write_report(loaded: &LoadedConfig, dir: &Path, quiet: bool) {
-    let script = ["tools/report.py", concat!(env!("CARGO_MANIFEST_DIR"), "/tools/report.py")].into_iter().map(PathBuf::from).find(|p| p.is_file());
+    let script = ["tools/report.py", concat!(env!("CARGO_MANIFEST_DIR"), "/tools/report.py")]
+        .into_iter()
+        .map(PathBuf::from)
+        .find(|p| p.is_file());
     let Some(script) = script else { return };
     let python = crate::run::bridge::python(loaded.config.bridge.python.as_deref());
     match std::process::Command::new(&python).arg(&script).arg(dir).stdout(std::process::Stdio::null()).status() {
@@ -98,7 +115,11 @@ fn write_report(loaded: &LoadedConfig, dir: &Path, quiet: bool) {
 /// The endpoint the bridge connects to: the first one the controller listens on.
 fn bridge_endpoint(loaded: &LoadedConfig) -> Result<String, String> {
     let t = &loaded.config.transport;
-    t.listen.first().or(t.connect.first()).cloned().ok_or_else(|| "transport has no listen or connect endpoint for the bridge".into())
+    t.listen
+        .first()
+        .or(t.connect.first())
+        .cloned()
+        .ok_or_else(|| "transport has no listen or connect endpoint for the bridge".into())
 }
 
 /// Tilt of the base from upright (angle between its z axis and the world's).
@@ -109,7 +130,15 @@ fn tilt(q: &[f64]) -> f64 {
 
 /// **read**: the next state, waiting at most `wait` — or only `watchdog`
 /// once the bridge is gone (its process exited or its liveliness token vanished).
-fn read_state(link: &mut BridgeLink, state: &mut State, bridge: &mut Option<BridgeProcess>, wait: Duration, watchdog: Duration, tick: u64, time_s: f64) -> Result<(), Fault> {
+fn read_state(
+    link: &mut BridgeLink,
+    state: &mut State,
+    bridge: &mut Option<BridgeProcess>,
+    wait: Duration,
+    watchdog: Duration,
+    tick: u64,
+    time_s: f64,
+) -> Result<(), Fault> {
     let start = Instant::now();
     let fault = |message: String| Fault { tick, time_s, source: "watchdog".into(), message };
     loop {
@@ -117,13 +146,22 @@ fn read_state(link: &mut BridgeLink, state: &mut State, bridge: &mut Option<Brid
             Ok(()) => return Ok(()),
             Err(TransportError::Timeout(_)) => {
                 if let Some(status) = bridge.as_mut().and_then(|b| b.exited()) {
-                    return Err(fault(format!("no state from the bridge within {} ms: its process exited ({status})", watchdog.as_millis())));
+                    return Err(fault(format!(
+                        "no state from the bridge within {} ms: its process exited ({status})",
+                        watchdog.as_millis()
+                    )));
                 }
                 if !link.bridge_alive() {
-                    return Err(fault(format!("no state from the bridge within {} ms: its liveliness token is gone", watchdog.as_millis())));
+                    return Err(fault(format!(
+                        "no state from the bridge within {} ms: its liveliness token is gone",
+                        watchdog.as_millis()
+                    )));
                 }
                 if start.elapsed() >= wait {
-                    return Err(fault(format!("no state from the bridge within {} ms (it is still alive)", wait.as_millis())));
+                    return Err(fault(format!(
+                        "no state from the bridge within {} ms (it is still alive)",
+                        wait.as_millis()
+                    )));
                 }
             }
             Err(e) => return Err(Fault { tick, time_s, source: "transport".into(), message: e.to_string() }),
@@ -150,7 +188,10 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     let mut bridge = match cfg.bridge.kind {
         BridgeKind::Mujoco => {
             let endpoint = bridge_endpoint(loaded)?;
-            Some(BridgeProcess::spawn(cfg, &robot, &id, &endpoint, duration, opts.viewer, &dir.join("bridge.log")).map_err(|e| format!("cannot start the MuJoCo bridge: {e}"))?)
+            Some(
+                BridgeProcess::spawn(cfg, &robot, &id, &endpoint, duration, opts.viewer, &dir.join("bridge.log"))
+                    .map_err(|e| format!("cannot start the MuJoCo bridge: {e}"))?,
+            )
         }
         BridgeKind::External => None,
     };
@@ -162,7 +203,10 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
                 Ok(info) => break info,
                 Err(_) if Instant::now() < deadline => {
                     if let Some(status) = bridge.as_mut().and_then(|b| b.exited()) {
-                        return Err(format!("the MuJoCo bridge exited ({status}) before it was ready; see {}", dir.join("bridge.log").display()));
+                        return Err(format!(
+                            "the MuJoCo bridge exited ({status}) before it was ready; see {}",
+                            dir.join("bridge.log").display()
+                        ));
                     }
                 }
                 Err(e) => return Err(format!("no bridge answered on {} within 60 s: {e}", keys.bridge_info())),
@@ -173,12 +217,21 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         return Err(format!("the bridge's joints {:?} differ from the robot's {:?}", info.joint_names, names));
     }
 
-    let stage_names: Vec<String> = std::iter::once("dynamics".to_string()).chain(controller.stages.iter().map(|s| s.name.clone())).collect();
+    let stage_names: Vec<String> =
+        std::iter::once("dynamics".to_string()).chain(controller.stages.iter().map(|s| s.name.clone())).collect();
     let (mut queue, sink) = telemetry_queue(256, &controller.telemetry_template());
     let stop = Arc::new(AtomicBool::new(false));
     let publish_every = ((cfg.rate_hz / cfg.telemetry.publish_hz).round() as u64).max(1);
-    let consumer = log::spawn(sink, &dir.join("telemetry.csv"), log::channels(&robot, &stage_names), Some(publisher), publish_every, RunStats::default(), stop.clone())
-        .map_err(|e| format!("cannot write the telemetry log: {e}"))?;
+    let consumer = log::spawn(
+        sink,
+        &dir.join("telemetry.csv"),
+        log::channels(&robot, &stage_names),
+        Some(publisher),
+        publish_every,
+        RunStats::default(),
+        stop.clone(),
+    )
+    .map_err(|e| format!("cannot write the telemetry log: {e}"))?;
 
     let interrupted = Arc::new(AtomicBool::new(false));
     {
@@ -187,7 +240,11 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     }
     let progress = (!opts.quiet && cfg.bridge.mode == BridgeMode::Lockstep).then(|| {
         let bar = ProgressBar::new((duration * 1000.0) as u64);
-        bar.set_style(ProgressStyle::with_template("{spinner} sim {pos:>6}/{len} ms [{bar:30}] {per_sec} {msg}").expect("template").progress_chars("=> "));
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} sim {pos:>6}/{len} ms [{bar:30}] {per_sec} {msg}")
+                .expect("template")
+                .progress_chars("=> "),
+        );
         bar
     });
 
@@ -196,7 +253,9 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     let scenario = Scenario::new(cfg.scenario.clone());
     let watchdog = Duration::from_secs_f64(cfg.bridge.watchdog_ms / 1000.0);
     let wait = match cfg.bridge.mode {
-        BridgeMode::Lockstep => Duration::from_secs_f64(cfg.bridge.lockstep_timeout_ms.max(cfg.bridge.watchdog_ms) / 1000.0),
+        BridgeMode::Lockstep => {
+            Duration::from_secs_f64(cfg.bridge.lockstep_timeout_ms.max(cfg.bridge.watchdog_ms) / 1000.0)
+        }
         BridgeMode::Realtime => watchdog,
     };
     let mut state = State::with_dims(robot.model.nq, robot.model.nv, robot.joints.len(), 0);
@@ -209,12 +268,16 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         if interrupted.load(Ordering::Acquire) {
             break End::Interrupted;
         }
-        if let Err(fault) = read_state(&mut link, &mut state, &mut bridge, wait, watchdog, controller.ticks, last_time) {
+        if let Err(fault) = read_state(&mut link, &mut state, &mut bridge, wait, watchdog, controller.ticks, last_time)
+        {
             controller.enter_safe_mode(fault);
             break End::Faulted;
         }
         last_time = state.stamp;
-        let live = cmd_vel.latest().filter(|(_, age)| *age < Duration::from_millis(500)).map(|(v, _)| [v.vx, v.vy, v.yaw_rate]);
+        let live = cmd_vel
+            .latest()
+            .filter(|(_, age)| *age < Duration::from_millis(500))
+            .map(|(v, _)| [v.vx, v.vy, v.yaw_rate]);
         let operator = scenario.operator_at(state.stamp, live);
         controller.update(&state, operator);
         let cmd = &mut controller.frame.command;
@@ -222,7 +285,12 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         cmd.stamp = state.stamp;
         cmd.schema = schema;
         if let Err(e) = link.send_command(cmd) {
-            controller.enter_safe_mode(Fault { tick: controller.ticks, time_s: state.stamp, source: "transport".into(), message: e.to_string() });
+            controller.enter_safe_mode(Fault {
+                tick: controller.ticks,
+                time_s: state.stamp,
+                source: "transport".into(),
+                message: e.to_string(),
+            });
         }
         queue.push(|s| controller.fill_telemetry(&state, &operator, s));
         if controller.faults.len() > faults_published {
@@ -232,7 +300,10 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
             }
             faults_published = controller.faults.len();
         }
-        if fell_at.is_none() && !cfg.bridge.fixed_base && (state.q[2] < cfg.safety.min_base_height || tilt(&state.q) > cfg.safety.max_tilt) {
+        if fell_at.is_none()
+            && !cfg.bridge.fixed_base
+            && (state.q[2] < cfg.safety.min_base_height || tilt(&state.q) > cfg.safety.max_tilt)
+        {
             fell_at = Some(state.stamp);
             controller.enter_safe_mode(Fault {
                 tick: controller.ticks,
@@ -264,7 +335,10 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         let _ = session.put(&fault_key, format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message)).wait();
     }
     stop.store(true, Ordering::Release);
-    let stats = consumer.join().map_err(|_| "the telemetry thread panicked".to_string())?.map_err(|e| format!("telemetry log: {e}"))?;
+    let stats = consumer
+        .join()
+        .map_err(|_| "the telemetry thread panicked".to_string())?
+        .map_err(|e| format!("telemetry log: {e}"))?;
     let link_stats = link.stats();
     drop(link);
     drop(bridge.take());
@@ -288,7 +362,8 @@ fn summarize(loaded: &LoadedConfig, c: &Controller, stats: &RunStats, extra: &se
     let mut stages = vec![json!({ "name": "dynamics", "plugin": "stride-core", "us": c.dynamics_timing.summary() })];
     let mut qp_failures = serde_json::Map::new();
     for s in &c.stages {
-        let counters: serde_json::Map<String, serde_json::Value> = s.stage.counters().into_iter().map(|(k, v)| (k.to_string(), json!(v))).collect();
+        let counters: serde_json::Map<String, serde_json::Value> =
+            s.stage.counters().into_iter().map(|(k, v)| (k.to_string(), json!(v))).collect();
         if let Some(n) = counters.get("qp_failures") {
             qp_failures.insert(s.plugin.clone(), n.clone());
         }

@@ -38,7 +38,15 @@ pub fn python(configured: Option<&Path>) -> PathBuf {
 impl BridgeProcess {
     /// Starts `python -m stride_mujoco` for `robot` (connecting to `endpoint`),
     /// logging to `log`.
-    pub fn spawn(cfg: &RunConfig, robot: &Robot, id: &str, endpoint: &str, duration: f64, viewer: bool, log: &Path) -> std::io::Result<Self> {
+    pub fn spawn(
+        cfg: &RunConfig,
+        robot: &Robot,
+        id: &str,
+        endpoint: &str,
+        duration: f64,
+        viewer: bool,
+        log: &Path,
+    ) -> std::io::Result<Self> {
         let mut q0: Vec<f64> = robot.standing_q.iter().copied().collect();
         if let Some(h) = cfg.bridge.initial_height {
             q0[2] = h;

@@ -26,7 +26,9 @@ pub fn channels(robot: &Robot, stage_names: &[String]) -> Channels {
     let mut csv: Vec<String> = ["t", "tick", "tick_us"].iter().map(|s| s.to_string()).collect();
     csv.extend(stage_names.iter().map(|s| format!("{s}_us")));
     csv.extend(["safe_mode", "faults", "phase", "cmd_vx", "cmd_vy", "cmd_yaw_rate"].iter().map(|s| s.to_string()));
-    csv.extend(["base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw"].iter().map(|s| s.to_string()));
+    csv.extend(
+        ["base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw"].iter().map(|s| s.to_string()),
+    );
     csv.extend(["base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz"].iter().map(|s| s.to_string()));
     for j in m.actuated_joint_names() {
         csv.push(format!("q_{j}"));
@@ -52,10 +54,24 @@ pub fn channels(robot: &Robot, stage_names: &[String]) -> Channels {
             }
         }
     }
-    let mut published: Vec<String> = ["tick_us", "safe_mode", "faults", "base_x", "base_y", "base_z", "base_vx", "base_vy", "base_vz", "cmd_vx", "cmd_vy", "cmd_yaw_rate", "steps"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let mut published: Vec<String> = [
+        "tick_us",
+        "safe_mode",
+        "faults",
+        "base_x",
+        "base_y",
+        "base_z",
+        "base_vx",
+        "base_vy",
+        "base_vz",
+        "cmd_vx",
+        "cmd_vy",
+        "cmd_yaw_rate",
+        "steps",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
     published.extend(stage_names.iter().map(|s| format!("{s}_us")));
     published.extend(robot.contacts.iter().map(|c| format!("{}_stance", c.name)));
     Channels { csv, published }
@@ -73,7 +89,11 @@ fn write_row(out: &mut impl Write, s: &TelemetrySample) -> std::io::Result<()> {
         write!(out, ",{:.3}", *ns as f64 / 1e3)?;
     }
     let phase = s.phase as u8;
-    write!(out, ",{},{},{},{},{},{}", s.safe_mode as u8, s.faults, phase, s.velocity_command[0], s.velocity_command[1], s.velocity_command[2])?;
+    write!(
+        out,
+        ",{},{},{},{},{},{}",
+        s.safe_mode as u8, s.faults, phase, s.velocity_command[0], s.velocity_command[1], s.velocity_command[2]
+    )?;
     for x in &s.q[..7] {
         write!(out, ",{x}")?;
     }
@@ -88,7 +108,12 @@ fn write_row(out: &mut impl Write, s: &TelemetrySample) -> std::io::Result<()> {
     write!(out, ",{},{}", s.steps, s.step_duration)?;
     for k in 0..s.stance.len() {
         write!(out, ",{}", s.stance[k] as u8)?;
-        for x in s.contact_target[k].iter().chain(&s.contact_force[k]).chain(&s.contact_position[k]).chain(&s.contact_reference[k]) {
+        for x in s.contact_target[k]
+            .iter()
+            .chain(&s.contact_force[k])
+            .chain(&s.contact_position[k])
+            .chain(&s.contact_reference[k])
+        {
             write!(out, ",{x}")?;
         }
     }
@@ -102,7 +127,9 @@ fn publish_values(t: &mut Telemetry, s: &TelemetrySample) {
         t.values[i] = x;
         i += 1;
     };
-    for x in [s.tick_ns as f64 / 1e3, s.safe_mode as u8 as f64, s.faults as f64, s.q[0], s.q[1], s.q[2], vw[0], vw[1], vw[2]] {
+    for x in
+        [s.tick_ns as f64 / 1e3, s.safe_mode as u8 as f64, s.faults as f64, s.q[0], s.q[1], s.q[2], vw[0], vw[1], vw[2]]
+    {
         put(x);
     }
     for x in s.velocity_command {

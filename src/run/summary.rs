@@ -123,7 +123,13 @@ impl RunStats {
                 let norm = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
                 let deadline = p.at_s + p.duration_s + 2.0;
                 let recovered = self.last_time >= p.at_s + p.duration_s && fall_time.is_none_or(|t| t > deadline);
-                PushSummary { at_s: p.at_s, force_n: f, duration_s: p.duration_s, impulse_ns: norm * p.duration_s, recovered }
+                PushSummary {
+                    at_s: p.at_s,
+                    force_n: f,
+                    duration_s: p.duration_s,
+                    impulse_ns: norm * p.duration_s,
+                    recovered,
+                }
             })
             .collect()
     }

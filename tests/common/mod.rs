@@ -56,7 +56,12 @@ pub fn cargo_command(manifest_dir: &Path, target_dir: &Path, subcommand: &str) -
     // Nothing of the outer cargo's per-package environment should leak in.
     for (k, _) in std::env::vars_os() {
         let k = k.to_string_lossy().into_owned();
-        if k.starts_with("CARGO_PKG_") || k.starts_with("CARGO_BIN_") || k == "CARGO_MANIFEST_DIR" || k == "CARGO_CRATE_NAME" || k == "CARGO_PRIMARY_PACKAGE" {
+        if k.starts_with("CARGO_PKG_")
+            || k.starts_with("CARGO_BIN_")
+            || k == "CARGO_MANIFEST_DIR"
+            || k == "CARGO_CRATE_NAME"
+            || k == "CARGO_PRIMARY_PACKAGE"
+        {
             cmd.env_remove(k);
         }
     }
@@ -68,7 +73,10 @@ pub fn built_library(target_dir: &Path, name: &str) -> PathBuf {
     let file = format!("{}{name}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX);
     let profile = if release() { "release" } else { "debug" };
     let dir = target_dir.join(profile);
-    [dir.join(&file), dir.join("deps").join(&file)].into_iter().find(|p| p.is_file()).unwrap_or_else(|| panic!("no {file} in {}", dir.display()))
+    [dir.join(&file), dir.join("deps").join(&file)]
+        .into_iter()
+        .find(|p| p.is_file())
+        .unwrap_or_else(|| panic!("no {file} in {}", dir.display()))
 }
 
 /// A fresh, empty directory under the target directory for one test.
@@ -92,7 +100,12 @@ pub fn free_port() -> u16 {
 /// that tests running in parallel do not see each other.
 pub fn isolated(id: &str) -> Vec<String> {
     let port = free_port();
-    vec!["--set".into(), format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"), "--set".into(), format!("bridge.id=\"{id}-{port}\"")]
+    vec![
+        "--set".into(),
+        format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"),
+        "--set".into(),
+        format!("bridge.id=\"{id}-{port}\""),
+    ]
 }
 
 /// A run folder for a test (removed first if it exists; `stride run` creates it).
@@ -104,7 +117,13 @@ pub fn run_dir(name: &str) -> PathBuf {
 
 /// `stride run CONFIG --out DIR --quiet` on its own endpoint, plus `extra`.
 pub fn stride_run(config: &str, dir: &Path, id: &str, extra: &[&str]) -> Output {
-    stride().args(["run", config, "--quiet", "--out"]).arg(dir).args(isolated(id)).args(extra).output().expect("run stride")
+    stride()
+        .args(["run", config, "--quiet", "--out"])
+        .arg(dir)
+        .args(isolated(id))
+        .args(extra)
+        .output()
+        .expect("run stride")
 }
 
 /// The telemetry log as a header and rows of numbers.

@@ -31,16 +31,9 @@ fn main() {
             _ => panic!("unknown argument {a}"),
         }
     }
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let ep = format!("tcp/127.0.0.1:{port}");
-    let cfg = TransportConfig {
-        listen: vec![ep.clone()],
-        ..TransportConfig::default()
-    };
+    let cfg = TransportConfig { listen: vec![ep.clone()], ..TransportConfig::default() };
     let session = open_session(&cfg).unwrap();
     let keys = Keys::of(&cfg, "rt");
     let mut link = BridgeLink::open(&session, keys, None, 4).unwrap();
@@ -88,8 +81,7 @@ fn main() {
     cmd.schema = info.schema_hash();
     cmd.kp.fill(20.0);
     cmd.kd.fill(0.5);
-    link.recv_state(&mut st, Duration::from_secs(30))
-        .expect("first state");
+    link.recv_state(&mut st, Duration::from_secs(30)).expect("first state");
     let warmup = 200;
     let mut rtt = Vec::with_capacity(n);
     let mut last_tick = st.tick;
@@ -101,8 +93,7 @@ fn main() {
         let t0 = Instant::now();
         link.send_command(&cmd).unwrap();
         loop {
-            link.recv_state(&mut st, Duration::from_secs(5))
-                .expect("state");
+            link.recv_state(&mut st, Duration::from_secs(5)).expect("state");
             if st.tick > last_tick {
                 break;
             }

@@ -36,10 +36,13 @@ pub fn zenoh_config(cfg: &TransportConfig) -> Result<zenoh::Config, TransportErr
         // No admin space: a control link, not a database.
         set(&mut c, "adminspace/enabled", "false".into())?;
         // Retry connecting quickly (default starts at 1 s), so whichever side starts first is fine.
-        set(&mut c, "connect/retry", r#"{"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}"#.into())?;
+        set(
+            &mut c,
+            "connect/retry",
+            r#"{"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}"#.into(),
+        )?;
         Ok(c)
     }
-
 }
 
 fn js<T: Serialize + ?Sized>(v: &T) -> String {

@@ -75,11 +75,7 @@ impl<T: Default, E> SlotQueue<T, E> {
             if now >= deadline {
                 return None;
             }
-            g = self
-                .cv
-                .wait_timeout(g, deadline - now)
-                .unwrap_or_else(|p| p.into_inner())
-                .0;
+            g = self.cv.wait_timeout(g, deadline - now).unwrap_or_else(|p| p.into_inner()).0;
         }
         let mut newest = g.filled.pop_back()?;
         let mut skipped = 0;
@@ -93,10 +89,7 @@ impl<T: Default, E> SlotQueue<T, E> {
     }
 
     pub fn overwritten(&self) -> u64 {
-        self.inner
-            .lock()
-            .unwrap_or_else(|p| p.into_inner())
-            .overwritten
+        self.inner.lock().unwrap_or_else(|p| p.into_inner()).overwritten
     }
 
     pub fn close(&self) {

@@ -21,11 +21,9 @@ mod services;
 mod telemetry;
 
 pub use config::{Keys, SessionMode, TransportConfig, open_session, zenoh_config};
-pub use stride_core::wire;
 pub use link::{BridgeInfo, BridgeLink, LinkStats};
-pub use services::{
-    BridgeEvents, CmdVelSubscriber, ConfigQueryable, fetch_bridge_info, fetch_config,
-};
+pub use services::{BridgeEvents, CmdVelSubscriber, ConfigQueryable, fetch_bridge_info, fetch_config};
+pub use stride_core::wire;
 pub use telemetry::{TelemetryPublisher, TelemetryStats, TelemetrySubscriber};
 
 pub use zenoh;
@@ -42,11 +40,7 @@ pub(crate) fn fifo_subscriber(
     key: String,
     capacity: usize,
 ) -> Result<Subscriber<FifoChannelHandler<Sample>>, TransportError> {
-    session
-        .declare_subscriber(key)
-        .with(FifoChannel::new(capacity))
-        .wait()
-        .map_err(TransportError::zenoh)
+    session.declare_subscriber(key).with(FifoChannel::new(capacity)).wait().map_err(TransportError::zenoh)
 }
 
 /// Errors of the transport layer. A receive timeout is its own variant: it is

@@ -12,8 +12,8 @@ use zenoh::qos::{CongestionControl, Priority};
 use zenoh::sample::SampleKind;
 
 use super::latest::SlotQueue;
-use stride_core::wire::{self, Command, State, WireError};
 use super::{Keys, TransportError};
+use stride_core::wire::{self, Command, State, WireError};
 
 /// What a bridge serves on `<prefix>/<id>/bridge/info` (JSON).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -128,11 +128,8 @@ impl BridgeLink {
                 .wait()
                 .map_err(TransportError::zenoh)?
         };
-        let token = session
-            .liveliness()
-            .declare_token(keys.alive_controller())
-            .wait()
-            .map_err(TransportError::zenoh)?;
+        let token =
+            session.liveliness().declare_token(keys.alive_controller()).wait().map_err(TransportError::zenoh)?;
         Ok(Self {
             session: session.clone(),
             keys,
@@ -176,10 +173,7 @@ impl BridgeLink {
     /// arrived, [`TransportError::Wire`] when the newest payload was invalid
     /// or had the wrong schema (then `out` is left unspecified).
     pub fn recv_state(&mut self, out: &mut State, timeout: Duration) -> Result<(), TransportError> {
-        let (skipped, err) = self
-            .queue
-            .take_latest(out, timeout)
-            .ok_or(TransportError::Timeout(timeout))?;
+        let (skipped, err) = self.queue.take_latest(out, timeout).ok_or(TransportError::Timeout(timeout))?;
         self.stats.states_skipped += skipped as u64;
         if let Some(e) = err {
             self.stats.states_rejected += 1;
@@ -189,11 +183,7 @@ impl BridgeLink {
             && out.schema != expected
         {
             self.stats.states_rejected += 1;
-            return Err(WireError::SchemaMismatch {
-                expected,
-                got: out.schema,
-            }
-            .into());
+            return Err(WireError::SchemaMismatch { expected, got: out.schema }.into());
         }
         Ok(())
     }
@@ -204,20 +194,14 @@ impl BridgeLink {
     /// one allocation on this path.
     pub fn send_command(&mut self, cmd: &Command) -> Result<(), TransportError> {
         cmd.encode_into(&mut self.cmd_buf);
-        self.publisher
-            .put(self.cmd_buf.as_slice())
-            .wait()
-            .map_err(TransportError::zenoh)?;
+        self.publisher.put(self.cmd_buf.as_slice()).wait().map_err(TransportError::zenoh)?;
         self.stats.commands_sent += 1;
         Ok(())
     }
 
     /// Counters so far.
     pub fn stats(&self) -> LinkStats {
-        LinkStats {
-            states_received: self.received.load(Ordering::Relaxed),
-            ..self.stats
-        }
+        LinkStats { states_received: self.received.load(Ordering::Relaxed), ..self.stats }
     }
 
     /// States overwritten in the queue before the controller looked at them.

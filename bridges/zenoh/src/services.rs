@@ -9,19 +9,11 @@ use zenoh::pubsub::Subscriber;
 use zenoh::query::Queryable;
 use zenoh::sample::Sample;
 
-use stride_core::wire::{VelocityCommand, WireError};
 use super::{BridgeInfo, Keys, TransportError};
+use stride_core::wire::{VelocityCommand, WireError};
 
-fn get_one(
-    session: &zenoh::Session,
-    key: &str,
-    timeout: Duration,
-) -> Result<Vec<u8>, TransportError> {
-    let replies = session
-        .get(key)
-        .timeout(timeout)
-        .wait()
-        .map_err(TransportError::zenoh)?;
+fn get_one(session: &zenoh::Session, key: &str, timeout: Duration) -> Result<Vec<u8>, TransportError> {
+    let replies = session.get(key).timeout(timeout).wait().map_err(TransportError::zenoh)?;
     // The first reply wins; none within the timeout (or the query finishing
     // without one) is a timeout.
     match replies.recv_timeout(timeout) {
@@ -44,24 +36,14 @@ pub fn fetch_bridge_info(
 ) -> Result<BridgeInfo, TransportError> {
     let key = keys.bridge_info();
     let bytes = get_one(session, &key, timeout)?;
-    serde_json::from_slice(&bytes).map_err(|e| TransportError::BadReply {
-        key,
-        reason: e.to_string(),
-    })
+    serde_json::from_slice(&bytes).map_err(|e| TransportError::BadReply { key, reason: e.to_string() })
 }
 
 /// Query a controller's effective config (TOML text).
-pub fn fetch_config(
-    session: &zenoh::Session,
-    keys: &Keys,
-    timeout: Duration,
-) -> Result<String, TransportError> {
+pub fn fetch_config(session: &zenoh::Session, keys: &Keys, timeout: Duration) -> Result<String, TransportError> {
     let key = keys.config();
     let bytes = get_one(session, &key, timeout)?;
-    String::from_utf8(bytes).map_err(|e| TransportError::BadReply {
-        key,
-        reason: e.to_string(),
-    })
+    String::from_utf8(bytes).map_err(|e| TransportError::BadReply { key, reason: e.to_string() })
 }
 
 #[derive(Default)]
@@ -132,11 +114,7 @@ pub struct ConfigQueryable {
 
 impl ConfigQueryable {
     /// Declare the queryable with the given text.
-    pub fn declare(
-        session: &zenoh::Session,
-        keys: &Keys,
-        toml_text: &str,
-    ) -> Result<Self, TransportError> {
+    pub fn declare(session: &zenoh::Session, keys: &Keys, toml_text: &str) -> Result<Self, TransportError> {
         let text: Arc<Mutex<Arc<str>>> = Arc::new(Mutex::new(Arc::from(toml_text)));
         let src = text.clone();
         let key = keys.config();
@@ -166,23 +144,15 @@ pub struct BridgeEvents {
 
 impl BridgeEvents {
     /// Subscribe, keeping up to `capacity` unread events.
-    pub fn declare(
-        session: &zenoh::Session,
-        keys: &Keys,
-        capacity: usize,
-    ) -> Result<Self, TransportError> {
+    pub fn declare(session: &zenoh::Session, keys: &Keys, capacity: usize) -> Result<Self, TransportError> {
         Ok(Self { sub: super::fifo_subscriber(session, keys.bridge_event(), capacity)? })
     }
 
     /// Next event as parsed JSON, waiting up to `timeout`.
     pub fn recv_timeout(&self, timeout: Duration) -> Result<serde_json::Value, TransportError> {
         match self.sub.recv_timeout(timeout) {
-            Ok(Some(s)) => serde_json::from_slice(&s.payload().to_bytes()).map_err(|e| {
-                TransportError::BadReply {
-                    key: s.key_expr().to_string(),
-                    reason: e.to_string(),
-                }
-            }),
+            Ok(Some(s)) => serde_json::from_slice(&s.payload().to_bytes())
+                .map_err(|e| TransportError::BadReply { key: s.key_expr().to_string(), reason: e.to_string() }),
             Ok(None) => Err(TransportError::Timeout(timeout)),
             Err(_) => Err(TransportError::Disconnected("bridge event subscriber")),
         }

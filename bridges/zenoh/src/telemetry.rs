@@ -12,8 +12,8 @@ use zenoh::pubsub::Subscriber;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::Sample;
 
-use stride_core::wire::Telemetry;
 use super::{Keys, TransportError};
+use stride_core::wire::Telemetry;
 
 /// Counters of a [`TelemetryPublisher`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -50,11 +50,7 @@ pub struct TelemetryPublisher {
 
 impl TelemetryPublisher {
     /// Declare the publisher on `keys.telemetry()` with a queue of `depth` messages.
-    pub fn declare(
-        session: &zenoh::Session,
-        keys: &Keys,
-        depth: usize,
-    ) -> Result<Self, TransportError> {
+    pub fn declare(session: &zenoh::Session, keys: &Keys, depth: usize) -> Result<Self, TransportError> {
         let depth = depth.max(1);
         let publisher = session
             .declare_publisher(keys.telemetry())
@@ -64,9 +60,7 @@ impl TelemetryPublisher {
         let (to_worker, from_tick) = sync_channel::<Vec<u8>>(depth);
         let (to_free, free) = sync_channel::<Vec<u8>>(depth + 1);
         for _ in 0..=depth {
-            to_free
-                .send(Vec::with_capacity(4096))
-                .expect("pool fits its channel");
+            to_free.send(Vec::with_capacity(4096)).expect("pool fits its channel");
         }
         let counters = Arc::new(Counters::default());
         let c = counters.clone();
@@ -82,13 +76,7 @@ impl TelemetryPublisher {
                 }
             })
             .map_err(|e| TransportError::Zenoh(format!("spawn telemetry thread: {e}")))?;
-        Ok(Self {
-            to_worker: Some(to_worker),
-            free,
-            counters,
-            worker: Some(worker),
-            seq: 0,
-        })
+        Ok(Self { to_worker: Some(to_worker), free, counters, worker: Some(worker), seq: 0 })
     }
 
     /// Hand raw bytes, written by `fill` into a recycled buffer, to the
@@ -153,11 +141,7 @@ pub struct TelemetrySubscriber {
 
 impl TelemetrySubscriber {
     /// Subscribe, keeping up to `capacity` unread messages.
-    pub fn declare(
-        session: &zenoh::Session,
-        keys: &Keys,
-        capacity: usize,
-    ) -> Result<Self, TransportError> {
+    pub fn declare(session: &zenoh::Session, keys: &Keys, capacity: usize) -> Result<Self, TransportError> {
         Ok(Self { sub: super::fifo_subscriber(session, keys.telemetry(), capacity)? })
     }
 

@@ -49,21 +49,10 @@ fn counted<R>(f: impl FnOnce() -> R) -> (R, usize) {
 
 #[test]
 fn tick_path_is_allocation_free_after_warmup() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let ep = format!("tcp/127.0.0.1:{port}");
-    let cfg = TransportConfig {
-        listen: vec![ep.clone()],
-        ..TransportConfig::default()
-    };
-    let br_cfg = TransportConfig {
-        listen: vec![],
-        connect: vec![ep],
-        ..TransportConfig::default()
-    };
+    let cfg = TransportConfig { listen: vec![ep.clone()], ..TransportConfig::default() };
+    let br_cfg = TransportConfig { listen: vec![], connect: vec![ep], ..TransportConfig::default() };
     let ctl = open_session(&cfg).unwrap();
     let br = open_session(&br_cfg).unwrap();
     let keys = Keys::of(&cfg, "alloc");
@@ -124,10 +113,7 @@ fn tick_path_is_allocation_free_after_warmup() {
             link.send_command(&c).unwrap();
         }
     });
-    eprintln!(
-        "send_command: {:.1} allocations per call (inside zenoh)",
-        sends as f64 / 100.0
-    );
+    eprintln!("send_command: {:.1} allocations per call (inside zenoh)", sends as f64 / 100.0);
     stop.store(true, Ordering::Relaxed);
     pub_thread.join().unwrap();
     assert_eq!(n, 0, "{n} allocations on the tick thread in 500 ticks");

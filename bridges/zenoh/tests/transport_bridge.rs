@@ -7,19 +7,13 @@ use std::process::{Command as Proc, Stdio};
 use std::time::{Duration, Instant};
 
 use stride_core::wire::{Command, CommandMode, State};
-use stride_zenoh::{
-    BridgeEvents, BridgeLink, Keys, TransportConfig, TransportError, open_session,
-};
+use stride_zenoh::{BridgeEvents, BridgeLink, Keys, TransportConfig, TransportError, open_session};
 
 fn python() -> Option<PathBuf> {
     let p = std::env::var_os("STRIDE_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../.venv/bin/python"));
-    let ok = Proc::new(&p)
-        .args(["-c", "import mujoco, zenoh"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
+    let ok = Proc::new(&p).args(["-c", "import mujoco, zenoh"]).status().map(|s| s.success()).unwrap_or(false);
     ok.then_some(p)
 }
 
@@ -30,16 +24,9 @@ fn lockstep_with_python_bridge() {
         return;
     };
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
     let ep = format!("tcp/127.0.0.1:{port}");
-    let cfg = TransportConfig {
-        listen: vec![ep.clone()],
-        ..TransportConfig::default()
-    };
+    let cfg = TransportConfig { listen: vec![ep.clone()], ..TransportConfig::default() };
     let session = open_session(&cfg).unwrap();
     let keys = Keys::of(&cfg, "e2e");
     let mut link = BridgeLink::open(&session, keys.clone(), None, 4).unwrap();
@@ -68,9 +55,7 @@ fn lockstep_with_python_bridge() {
     let info = loop {
         match link.bridge_info(Duration::from_millis(500)) {
             Ok(i) => break i,
-            Err(_) if t.elapsed() < Duration::from_secs(30) => {
-                std::thread::sleep(Duration::from_millis(100))
-            }
+            Err(_) if t.elapsed() < Duration::from_secs(30) => std::thread::sleep(Duration::from_millis(100)),
             Err(e) => panic!("no bridge info: {e}"),
         }
     };
@@ -81,10 +66,7 @@ fn lockstep_with_python_bridge() {
 
     let mut st = State::default();
     link.recv_state(&mut st, Duration::from_secs(20)).unwrap();
-    assert_eq!(
-        (st.q.len(), st.v.len(), st.tau.len(), st.contacts.len()),
-        (9, 8, 2, 2)
-    );
+    assert_eq!((st.q.len(), st.v.len(), st.tau.len(), st.contacts.len()), (9, 8, 2, 2));
     let mut cmd = Command::with_joints(2);
     cmd.schema = info.schema_hash();
     cmd.q_des = vec![0.4, -0.4];
@@ -105,11 +87,7 @@ fn lockstep_with_python_bridge() {
     }
     assert!((st.stamp - 0.5).abs() < 1e-9, "stamp {}", st.stamp);
     // joints track q_des (schema order: right_hip, left_hip)
-    assert!(
-        (st.q[7] - 0.4).abs() < 0.15 && (st.q[8] + 0.4).abs() < 0.15,
-        "q = {:?}",
-        st.q
-    );
+    assert!((st.q[7] - 0.4).abs() < 0.15 && (st.q[8] + 0.4).abs() < 0.15, "q = {:?}", st.q);
 
     // a damping command, then silence: the watchdog trips and the bridge keeps stepping
     cmd.mode = CommandMode::Damping;
@@ -142,12 +120,7 @@ fn lockstep_with_python_bridge() {
     };
     let mut err = String::new();
     use std::io::Read;
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
+    child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
     assert!(status.success(), "{err}");
     assert!(err.contains("controller liveliness token gone"), "{err}");
     assert!(err.contains("watchdog tripped"), "{err}");

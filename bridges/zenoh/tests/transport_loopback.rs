@@ -8,25 +8,14 @@ use stride_zenoh::zenoh::Wait;
 use stride_zenoh::*;
 
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port()
+    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
 /// Controller-side config (listens) and bridge-side config (connects) on a fresh port.
 fn pair() -> (TransportConfig, TransportConfig) {
     let ep = format!("tcp/127.0.0.1:{}", free_port());
-    let ctl = TransportConfig {
-        listen: vec![ep.clone()],
-        ..TransportConfig::default()
-    };
-    let br = TransportConfig {
-        listen: vec![],
-        connect: vec![ep],
-        ..TransportConfig::default()
-    };
+    let ctl = TransportConfig { listen: vec![ep.clone()], ..TransportConfig::default() };
+    let br = TransportConfig { listen: vec![], connect: vec![ep], ..TransportConfig::default() };
     (ctl, br)
 }
 
@@ -41,10 +30,7 @@ fn info_json() -> String {
 fn wait_until(mut f: impl FnMut() -> bool, what: &str) {
     let t = Instant::now();
     while !f() {
-        assert!(
-            t.elapsed() < Duration::from_secs(10),
-            "timed out waiting for {what}"
-        );
+        assert!(t.elapsed() < Duration::from_secs(10), "timed out waiting for {what}");
         std::thread::sleep(Duration::from_millis(10));
     }
 }
@@ -64,11 +50,7 @@ fn bridge_link_state_command_info_liveliness() {
         .callback(move |q| q.reply(info_key.clone(), info.as_bytes()).wait().unwrap())
         .wait()
         .unwrap();
-    let _tok = br
-        .liveliness()
-        .declare_token(keys.alive_bridge())
-        .wait()
-        .unwrap();
+    let _tok = br.liveliness().declare_token(keys.alive_bridge()).wait().unwrap();
     let state_pub = br.declare_publisher(keys.state()).wait().unwrap();
     let cmds = br.declare_subscriber(keys.command()).wait().unwrap();
     let ctl_alive = br.liveliness().get(keys.alive_controller());
@@ -83,10 +65,7 @@ fn bridge_link_state_command_info_liveliness() {
 
     // timeout is a typed error
     let mut st = State::default();
-    assert!(matches!(
-        link.recv_state(&mut st, Duration::from_millis(20)),
-        Err(TransportError::Timeout(_))
-    ));
+    assert!(matches!(link.recv_state(&mut st, Duration::from_millis(20)), Err(TransportError::Timeout(_))));
 
     let mut s = State::with_dims(10, 9, 3, 2);
     s.schema = wire::schema_hash(&JOINTS);
@@ -113,10 +92,7 @@ fn bridge_link_state_command_info_liveliness() {
         c.schema = st.schema;
         c.kp = vec![1.0, 2.0, 3.0];
         link.send_command(&c).unwrap();
-        let got = cmds
-            .recv_timeout(Duration::from_secs(2))
-            .unwrap()
-            .expect("command");
+        let got = cmds.recv_timeout(Duration::from_secs(2)).unwrap().expect("command");
         let got = Command::decode(&got.payload().to_bytes()).unwrap();
         assert_eq!(got, c);
     }
@@ -126,27 +102,14 @@ fn bridge_link_state_command_info_liveliness() {
     other.schema = 42;
     other.encode_into(&mut buf);
     state_pub.put(buf.as_slice()).wait().unwrap();
-    let e = link
-        .recv_state(&mut st, Duration::from_secs(2))
-        .unwrap_err();
-    assert!(
-        matches!(
-            e,
-            TransportError::Wire(wire::WireError::SchemaMismatch { .. })
-        ),
-        "{e}"
-    );
+    let e = link.recv_state(&mut st, Duration::from_secs(2)).unwrap_err();
+    assert!(matches!(e, TransportError::Wire(wire::WireError::SchemaMismatch { .. })), "{e}");
     s.encode_into(&mut buf);
     let n = buf.len();
     buf[n - 8..].copy_from_slice(&f64::NAN.to_le_bytes());
     state_pub.put(buf.as_slice()).wait().unwrap();
-    let e = link
-        .recv_state(&mut st, Duration::from_secs(2))
-        .unwrap_err();
-    assert!(
-        matches!(e, TransportError::Wire(wire::WireError::NonFinite { .. })),
-        "{e}"
-    );
+    let e = link.recv_state(&mut st, Duration::from_secs(2)).unwrap_err();
+    assert!(matches!(e, TransportError::Wire(wire::WireError::NonFinite { .. })), "{e}");
 
     // a burst: the newest wins, older ones are counted as skipped
     for tick in 10..20 {
@@ -158,44 +121,24 @@ fn bridge_link_state_command_info_liveliness() {
     link.recv_state(&mut st, Duration::from_secs(2)).unwrap();
     assert_eq!(st.tick, 19);
     let stats = link.stats();
-    assert!(
-        stats.states_skipped + link.queue_overwritten() >= 9,
-        "{stats:?}"
-    );
+    assert!(stats.states_skipped + link.queue_overwritten() >= 9, "{stats:?}");
     assert_eq!(stats.states_rejected, 2);
     assert_eq!(stats.commands_sent, 5);
 
     // the controller token is visible to the bridge, and goes with the link
     let replies = br.liveliness().get(keys.alive_controller()).wait().unwrap();
-    assert!(
-        replies
-            .recv_timeout(Duration::from_secs(2))
-            .unwrap()
-            .is_some()
-    );
+    assert!(replies.recv_timeout(Duration::from_secs(2)).unwrap().is_some());
     drop(link);
     std::thread::sleep(Duration::from_millis(200));
-    let replies = br
-        .liveliness()
-        .get(keys.alive_controller())
-        .timeout(Duration::from_millis(500))
-        .wait()
-        .unwrap();
-    assert!(
-        replies
-            .recv_timeout(Duration::from_secs(2))
-            .ok()
-            .flatten()
-            .is_none()
-    );
+    let replies = br.liveliness().get(keys.alive_controller()).timeout(Duration::from_millis(500)).wait().unwrap();
+    assert!(replies.recv_timeout(Duration::from_secs(2)).ok().flatten().is_none());
 }
 
 #[test]
 fn bridge_info_timeout_is_typed() {
     let (ctl_cfg, _) = pair();
     let ctl = open_session(&ctl_cfg).unwrap();
-    let e =
-        fetch_bridge_info(&ctl, &Keys::of(&ctl_cfg, "nobody"), Duration::from_millis(200)).unwrap_err();
+    let e = fetch_bridge_info(&ctl, &Keys::of(&ctl_cfg, "nobody"), Duration::from_millis(200)).unwrap_err();
     assert!(matches!(e, TransportError::Timeout(_)), "{e}");
 }
 
@@ -218,23 +161,13 @@ fn telemetry_cmd_vel_config() {
     );
     assert!(text.contains("mode = \"peer\""));
     cq.set("x = 1\n");
-    assert_eq!(
-        fetch_config(&mon, &keys, Duration::from_secs(2)).unwrap(),
-        "x = 1\n"
-    );
+    assert_eq!(fetch_config(&mon, &keys, Duration::from_secs(2)).unwrap(), "x = 1\n");
 
     // cmd_vel
     let cv = CmdVelSubscriber::declare(&ctl, &keys).unwrap();
     let p = mon.declare_publisher(keys.cmd_vel()).wait().unwrap();
     let mut buf = Vec::new();
-    VelocityCommand {
-        seq: 1,
-        stamp: 0.0,
-        vx: 0.5,
-        vy: 0.0,
-        yaw_rate: -0.2,
-    }
-    .encode_into(&mut buf);
+    VelocityCommand { seq: 1, stamp: 0.0, vx: 0.5, vy: 0.0, yaw_rate: -0.2 }.encode_into(&mut buf);
     wait_until(
         || {
             p.put(buf.as_slice()).wait().unwrap();
@@ -248,11 +181,7 @@ fn telemetry_cmd_vel_config() {
     buf[n - 8..].copy_from_slice(&f64::INFINITY.to_le_bytes());
     p.put(buf.as_slice()).wait().unwrap();
     wait_until(|| cv.counts().1 == 1, "rejected cmd_vel");
-    assert_eq!(
-        cv.latest().unwrap().0.vx,
-        0.5,
-        "invalid cmd_vel must not replace the last valid one"
-    );
+    assert_eq!(cv.latest().unwrap().0.vx, 0.5, "invalid cmd_vel must not replace the last valid one");
 
     // telemetry: publisher thread -> subscriber
     let sub = TelemetrySubscriber::declare(&mon, &keys, 64).unwrap();
@@ -280,16 +209,9 @@ fn telemetry_cmd_vel_config() {
     for _ in 0..10_000 {
         tp.publish(&mut t);
     }
-    assert!(
-        t0.elapsed() < Duration::from_millis(500),
-        "publish blocked: {:?}",
-        t0.elapsed()
-    );
+    assert!(t0.elapsed() < Duration::from_millis(500), "publish blocked: {:?}", t0.elapsed());
     let s = tp.stats();
-    assert_eq!(
-        s.queued + s.dropped - before.queued - before.dropped,
-        10_000
-    );
+    assert_eq!(s.queued + s.dropped - before.queued - before.dropped, 10_000);
     assert!(s.dropped > 0, "{s:?}");
     drop(tp);
 }

@@ -39,7 +39,11 @@ pub fn robots_dir() -> PathBuf {
 /// and a position within a metre for the base.
 fn random_q(model: &Model, rng: &mut StdRng) -> DVector<f64> {
     let mut q = DVector::from_fn(model.nq, |_, _| rng.random_range(-1.0..1.0));
-    let quat = UnitQuaternion::from_euler_angles(rng.random_range(-3.0..3.0), rng.random_range(-1.5..1.5), rng.random_range(-3.0..3.0));
+    let quat = UnitQuaternion::from_euler_angles(
+        rng.random_range(-3.0..3.0),
+        rng.random_range(-1.5..1.5),
+        rng.random_range(-3.0..3.0),
+    );
     q[3] = quat.i;
     q[4] = quat.j;
     q[5] = quat.k;
@@ -105,7 +109,9 @@ pub const CASES: &[Case] = &[
     // joint columns (data.J) as it goes.
     ("joint jacobians", |b| forward_kinematics(&b.model, &mut b.data, black_box(&b.q), None, None)),
     // getFrameJacobian(LOCAL_WORLD_ALIGNED) after the kinematics
-    ("frame jacobian", |b| frame_jacobian(&b.model, &b.data, black_box(b.contact_frame), ReferenceFrame::LocalWorldAligned, &mut b.jac)),
+    ("frame jacobian", |b| {
+        frame_jacobian(&b.model, &b.data, black_box(b.contact_frame), ReferenceFrame::LocalWorldAligned, &mut b.jac)
+    }),
     // crba(q)
     ("crba", |b| {
         black_box(crba(&b.model, &mut b.data, black_box(&b.q)));

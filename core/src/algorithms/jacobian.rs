@@ -19,7 +19,15 @@ pub enum ReferenceFrame {
 /// column over the joint's support. With [`ReferenceFrame::Local`], both parts
 /// are rotated into the axes `rotation` (the frame's orientation in the world).
 /// Needs [`forward_kinematics`](super::forward_kinematics) at q.
-pub fn point_jacobian(model: &Model, data: &Data, joint: usize, point: &Vector3<f64>, rotation: &Matrix3<f64>, rf: ReferenceFrame, out: &mut Matrix6xX<f64>) {
+pub fn point_jacobian(
+    model: &Model,
+    data: &Data,
+    joint: usize,
+    point: &Vector3<f64>,
+    rotation: &Matrix3<f64>,
+    rf: ReferenceFrame,
+    out: &mut Matrix6xX<f64>,
+) {
     // A slice fill is a memset; nalgebra's `fill` walks an element iterator.
     out.as_mut_slice().fill(0.0);
     for &j in &model.supports[joint] {
@@ -49,7 +57,13 @@ pub fn frame_jacobian(model: &Model, data: &Data, frame: usize, rf: ReferenceFra
 /// body: `a_p = a_O + α × p + ω × v_p` (linear), `α` (angular). With the
 /// accelerations from `forward_kinematics(q, v, 0)` this is the drift `J̇ v`
 /// of [`point_jacobian`].
-pub fn point_classical_acceleration(data: &Data, joint: usize, point: &Vector3<f64>, rotation: &Matrix3<f64>, rf: ReferenceFrame) -> Motion {
+pub fn point_classical_acceleration(
+    data: &Data,
+    joint: usize,
+    point: &Vector3<f64>,
+    rotation: &Matrix3<f64>,
+    rf: ReferenceFrame,
+) -> Motion {
     let v = &data.ov[joint];
     let a = &data.oa[joint];
     let vp = v.point_velocity(point);

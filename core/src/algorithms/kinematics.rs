@@ -12,7 +12,9 @@ fn joint_placement(joint: &Joint, q: &[f64]) -> Se3 {
     let p = &joint.placement;
     match joint.kind {
         JointKind::Universe => *p,
-        JointKind::FreeFlyer => p.compose(&Se3::new(quat_to_matrix(q[3], q[4], q[5], q[6]), Vector3::new(q[0], q[1], q[2]))),
+        JointKind::FreeFlyer => {
+            p.compose(&Se3::new(quat_to_matrix(q[3], q[4], q[5], q[6]), Vector3::new(q[0], q[1], q[2])))
+        }
         JointKind::Revolute | JointKind::RevoluteUnbounded => {
             // R_p exp([a]× q) by Rodrigues' formula, with R_p[a]× and R_p[a]×² precomputed.
             let (s, c) = q[0].sin_cos();
@@ -39,7 +41,13 @@ pub(crate) enum Accel<'a> {
 ///
 /// `ov_i = ov_λ(i) + S_i q̇_i`, `oa_i = oa_λ(i) + S_i q̈_i + ov_i ×ₘ S_i q̇_i`
 /// (Featherstone, *RBDA* eq. 3.31–3.32 in world coordinates).
-pub fn forward_kinematics(model: &Model, data: &mut Data, q: &DVector<f64>, v: Option<&DVector<f64>>, a: Option<&DVector<f64>>) {
+pub fn forward_kinematics(
+    model: &Model,
+    data: &mut Data,
+    q: &DVector<f64>,
+    v: Option<&DVector<f64>>,
+    a: Option<&DVector<f64>>,
+) {
     kinematics_pass(model, data, q, v, a.map_or(Accel::Skip, Accel::Given));
 }
 

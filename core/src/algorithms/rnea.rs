@@ -49,7 +49,13 @@ fn rnea_pass(model: &Model, data: &mut Data, q: &DVector<f64>, terms: Terms, out
 }
 
 /// Inverse dynamics `τ = M(q) a + C(q, v) v + g(q)` into `data.tau`.
-pub fn rnea<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>, v: &DVector<f64>, a: &DVector<f64>) -> &'d DVector<f64> {
+pub fn rnea<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    a: &DVector<f64>,
+) -> &'d DVector<f64> {
     let mut out = std::mem::replace(&mut data.tau, DVector::zeros(0));
     rnea_pass(model, data, q, Terms::Full(v, a), &mut out);
     data.tau = out;
@@ -57,7 +63,12 @@ pub fn rnea<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>, v: &DVector
 }
 
 /// Nonlinear effects `h(q, v) = C(q, v) v + g(q)` into `data.nle`.
-pub fn nonlinear_effects<'d>(model: &Model, data: &'d mut Data, q: &DVector<f64>, v: &DVector<f64>) -> &'d DVector<f64> {
+pub fn nonlinear_effects<'d>(
+    model: &Model,
+    data: &'d mut Data,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+) -> &'d DVector<f64> {
     let mut out = std::mem::replace(&mut data.nle, DVector::zeros(0));
     rnea_pass(model, data, q, Terms::Nonlinear(v), &mut out);
     data.nle = out;

@@ -43,7 +43,14 @@ impl ConfigError {
     /// An error about `key` in `file` that has no position of its own (found
     /// by a cross-check after parsing).
     pub fn at_key(file: &Path, key: impl Into<String>, message: impl Into<String>) -> Self {
-        ConfigError { file: file.to_path_buf(), line: 0, column: 0, key: key.into(), message: message.into(), suggestion: None }
+        ConfigError {
+            file: file.to_path_buf(),
+            line: 0,
+            column: 0,
+            key: key.into(),
+            message: message.into(),
+            suggestion: None,
+        }
     }
 
     /// Locates `key` in the file's text (best effort) so cross-check errors

@@ -25,11 +25,19 @@ pub fn load_run_config(path: &Path, overrides: &[String]) -> Result<LoadedConfig
     } else {
         let mut table: toml::Table = parse_toml_str(&text, path)?;
         for o in overrides {
-            apply_override(&mut table, o).map_err(|m| ConfigError::at_key(path, o.split('=').next().unwrap_or("").trim(), format!("--set {o}: {m}")))?;
+            apply_override(&mut table, o).map_err(|m| {
+                ConfigError::at_key(path, o.split('=').next().unwrap_or("").trim(), format!("--set {o}: {m}"))
+            })?;
         }
-        format!("{EFFECTIVE_HEADER}{} with --set {}\n{}", path.display(), overrides.join(" --set "), toml::to_string(&table).map_err(|e| ConfigError::at_key(path, "", e.to_string()))?)
+        format!(
+            "{EFFECTIVE_HEADER}{} with --set {}\n{}",
+            path.display(),
+            overrides.join(" --set "),
+            toml::to_string(&table).map_err(|e| ConfigError::at_key(path, "", e.to_string()))?
+        )
     };
-    let config = parse_toml_str(&text, path).map_err(|e| if overrides.is_empty() { e } else { relocate(e, &original, overrides) })?;
+    let config = parse_toml_str(&text, path)
+        .map_err(|e| if overrides.is_empty() { e } else { relocate(e, &original, overrides) })?;
     Ok(LoadedConfig { path: path.to_path_buf(), text, config })
 }
 
@@ -42,7 +50,8 @@ pub(crate) const EFFECTIVE_HEADER: &str = "# effective config: ";
 fn relocate(e: ConfigError, original: &str, overrides: &[String]) -> ConfigError {
     let culprit = overrides.iter().find(|o| {
         let key = o.split('=').next().unwrap_or("").trim();
-        !key.is_empty() && (e.key == key || e.key.starts_with(&format!("{key}.")) || e.key.starts_with(&format!("{key}[")))
+        !key.is_empty()
+            && (e.key == key || e.key.starts_with(&format!("{key}.")) || e.key.starts_with(&format!("{key}[")))
     });
     let mut e = ConfigError { line: 0, column: 0, ..e };
     match culprit {
@@ -60,7 +69,10 @@ fn segments(key: &str) -> Result<Vec<(String, Option<usize>)>, String> {
         .map(|seg| {
             let (name, index) = match seg.split_once('[') {
                 Some((n, rest)) => {
-                    let idx = rest.strip_suffix(']').and_then(|i| i.parse().ok()).ok_or_else(|| format!("bad index in `{seg}`"))?;
+                    let idx = rest
+                        .strip_suffix(']')
+                        .and_then(|i| i.parse().ok())
+                        .ok_or_else(|| format!("bad index in `{seg}`"))?;
                     (n, Some(idx))
                 }
                 None => (seg, None),
@@ -77,7 +89,9 @@ fn segments(key: &str) -> Result<Vec<(String, Option<usize>)>, String> {
 pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), String> {
     let (key, value) = assignment.split_once('=').ok_or("expected KEY=VALUE")?;
     let value: toml::Value = {
-        let doc: toml::Table = format!("v = {}", value.trim()).parse().map_err(|e: toml::de::Error| format!("VALUE is not a TOML value: {}", e.message()))?;
+        let doc: toml::Table = format!("v = {}", value.trim())
+            .parse()
+            .map_err(|e: toml::de::Error| format!("VALUE is not a TOML value: {}", e.message()))?;
         doc["v"].clone()
     };
     let segs = segments(key.trim())?;
@@ -94,7 +108,10 @@ pub fn apply_override(table: &mut toml::Table, assignment: &str) -> Result<(), S
                 cur = entry.as_table_mut().ok_or_else(|| format!("`{name}` is not a table"))?;
             }
             Some(idx) => {
-                let array = cur.get_mut(name).and_then(|v| v.as_array_mut()).ok_or_else(|| format!("`{name}` is not an array"))?;
+                let array = cur
+                    .get_mut(name)
+                    .and_then(|v| v.as_array_mut())
+                    .ok_or_else(|| format!("`{name}` is not an array"))?;
                 let len = array.len();
                 let item = array.get_mut(*idx).ok_or_else(|| format!("`{name}` has {len} entries, no [{idx}]"))?;
                 if last {
@@ -117,12 +134,17 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("stride-load-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("c.toml");
-        std::fs::write(&path, "# a comment\nrobot = \"r\"\nrate_hz = 1000.0\nstages = []\n\n[bridge]\nkind = \"mujoco\"\n").unwrap();
+        std::fs::write(
+            &path,
+            "# a comment\nrobot = \"r\"\nrate_hz = 1000.0\nstages = []\n\n[bridge]\nkind = \"mujoco\"\n",
+        )
+        .unwrap();
         let e = load_run_config(&path, &["rate_hz=\"fast\"".into()]).unwrap_err();
         assert_eq!((e.line, e.key.as_str()), (0, "rate_hz"));
         assert!(e.message.ends_with("(from --set rate_hz=\"fast\")"), "{e}");
         // An error elsewhere is located in the file as written (line 6), not in the effective text.
-        std::fs::write(&path, "robot = \"r\"\nrate_hz = 1000.0\nstages = []\n\n[bridge]\nkindd = \"mujoco\"\n").unwrap();
+        std::fs::write(&path, "robot = \"r\"\nrate_hz = 1000.0\nstages = []\n\n[bridge]\nkindd = \"mujoco\"\n")
+            .unwrap();
         let e = load_run_config(&path, &["duration_s=2.0".into()]).unwrap_err();
         assert_eq!((e.line, e.key.as_str()), (6, "bridge.kindd"), "{e}");
         let _ = std::fs::remove_dir_all(dir);

@@ -137,7 +137,13 @@ pub struct TransportConfig {
 
 impl Default for TransportConfig {
     fn default() -> Self {
-        TransportConfig { mode: SessionMode::Peer, listen: default_listen(), connect: Vec::new(), multicast_scouting: false, key_prefix: default_prefix() }
+        TransportConfig {
+            mode: SessionMode::Peer,
+            listen: default_listen(),
+            connect: Vec::new(),
+            multicast_scouting: false,
+            key_prefix: default_prefix(),
+        }
     }
 }
 
@@ -296,22 +302,52 @@ pub const SCHEMA: &[SchemaKey] = &[
     key("robot", "string", "required", "robot folder under robots/ (or a path to one)"),
     key("rate_hz", "float", "required", "control rate [Hz]"),
     key("duration_s", "float", "10.0", "run length [s]; `stride run --duration` overrides"),
-    key("bridge.kind", "\"mujoco\" | \"external\"", "\"mujoco\"", "mujoco: stride run starts the MuJoCo bridge; external: a bridge started separately"),
-    key("bridge.mode", "\"lockstep\" | \"realtime\"", "\"lockstep\"", "lockstep: the simulator steps when the command arrives (deterministic); realtime: wall clock"),
+    key(
+        "bridge.kind",
+        "\"mujoco\" | \"external\"",
+        "\"mujoco\"",
+        "mujoco: stride run starts the MuJoCo bridge; external: a bridge started separately",
+    ),
+    key(
+        "bridge.mode",
+        "\"lockstep\" | \"realtime\"",
+        "\"lockstep\"",
+        "lockstep: the simulator steps when the command arrives (deterministic); realtime: wall clock",
+    ),
     key("bridge.fixed_base", "bool", "false", "weld the base to the world at the initial pose"),
     key("bridge.initial_height", "float", "standing height", "initial base height [m]"),
-    key("bridge.watchdog_ms", "float", "50.0", "no state within this time stops the controller (in lockstep: once the bridge is gone); no command within it makes the bridge damp the joints"),
-    key("bridge.lockstep_timeout_ms", "float", "2000.0", "in lockstep, how long the controller waits for a state while the bridge is alive, and the MuJoCo bridge for a command"),
+    key(
+        "bridge.watchdog_ms",
+        "float",
+        "50.0",
+        "no state within this time stops the controller (in lockstep: once the bridge is gone); no command within it makes the bridge damp the joints",
+    ),
+    key(
+        "bridge.lockstep_timeout_ms",
+        "float",
+        "2000.0",
+        "in lockstep, how long the controller waits for a state while the bridge is alive, and the MuJoCo bridge for a command",
+    ),
     key("bridge.id", "string", "robot name", "robot instance id in the zenoh key space"),
     key("bridge.python", "path", ".venv/bin/python", "Python interpreter for the MuJoCo bridge"),
     key("transport.mode", "\"peer\" | \"client\"", "\"peer\"", "zenoh session mode"),
-    key("transport.listen", "array of strings", "[\"tcp/127.0.0.1:7447\"]", "zenoh endpoints to listen on (loopback only by default)"),
+    key(
+        "transport.listen",
+        "array of strings",
+        "[\"tcp/127.0.0.1:7447\"]",
+        "zenoh endpoints to listen on (loopback only by default)",
+    ),
     key("transport.connect", "array of strings", "[]", "zenoh endpoints to connect to (remote bridge, router)"),
     key("transport.multicast_scouting", "bool", "false", "UDP multicast scouting"),
     key("transport.key_prefix", "string", "\"stride\"", "first key segment: keys are <key_prefix>/<id>/..."),
     key("scenario.stand_until_s", "float", "0.0", "double support until this time [s]"),
     key("scenario.step_in_place_until_s", "float", "0.0", "stepping in place until this time [s], then walking"),
-    key("scenario.walk.velocity", "[vx, vy, yaw_rate]", "[0, 0, 0]", "commanded velocity while walking [m/s, m/s, rad/s]"),
+    key(
+        "scenario.walk.velocity",
+        "[vx, vy, yaw_rate]",
+        "[0, 0, 0]",
+        "commanded velocity while walking [m/s, m/s, rad/s]",
+    ),
     key("scenario.walk.changes", "array of tables", "[]", "velocity changes: { at_s, velocity = [vx, vy, yaw_rate] }"),
     key("scenario.walk.changes[].at_s", "float", "required", "time of the change [s]"),
     key("scenario.walk.changes[].velocity", "[vx, vy, yaw_rate]", "required", "velocity from then on"),
@@ -320,14 +356,29 @@ pub const SCHEMA: &[SchemaKey] = &[
     key("scenario.push[].force_n", "[x, y, z]", "required", "world-frame force [N]"),
     key("scenario.push[].duration_s", "float", "required", "how long the force acts [s]"),
     key("scenario.push[].body", "string", "base link", "body the force acts on (its centre of mass)"),
-    key("plugins.paths", "array of paths", "[]", "extra plug-in directories, searched before STRIDE_PLUGIN_PATH and the stride binary's directory"),
+    key(
+        "plugins.paths",
+        "array of paths",
+        "[]",
+        "extra plug-in directories, searched before STRIDE_PLUGIN_PATH and the stride binary's directory",
+    ),
     key("telemetry.publish_hz", "float", "50.0", "rate of telemetry published over zenoh [Hz]"),
     key("safety.min_base_height", "float", "0.3", "the robot has fallen below this base height [m]"),
     key("safety.max_tilt", "float", "1.0", "the robot has fallen beyond this base tilt [rad]"),
     key("stages", "array of tables", "required", "the tick's stages, in order"),
-    key("stages[].stage", "\"planner\" | \"swing\" | \"balance\" | \"kinematic_wbc\" | \"dynamic_wbc\" | \"joint_controller\"", "required", "what the stage is"),
+    key(
+        "stages[].stage",
+        "\"planner\" | \"swing\" | \"balance\" | \"kinematic_wbc\" | \"dynamic_wbc\" | \"joint_controller\"",
+        "required",
+        "what the stage is",
+    ),
     key("stages[].plugin", "string", "required", "the plug-in stage providing it"),
     key("stages[].rate_hz", "float", "rate_hz", "stage rate; must divide the control rate"),
     key("stages[].params", "table", "{}", "the plug-in's parameters (see the plug-in's documentation)"),
-    key("stages[].tasks", "array of tables", "[]", "task-priority stack, highest priority first: { kind = task plug-in, ...its parameters }"),
+    key(
+        "stages[].tasks",
+        "array of tables",
+        "[]",
+        "task-priority stack, highest priority first: { kind = task plug-in, ...its parameters }",
+    ),
 ];

@@ -2,8 +2,8 @@
 //! the stages run, so that no stage recomputes them.
 
 use crate::algorithms::{
-    ReferenceFrame, ccrba, center_of_mass, crba, forward_kinematics, frame_jacobian, generalized_gravity, jacobian_center_of_mass,
-    nonlinear_effects,
+    ReferenceFrame, ccrba, center_of_mass, crba, forward_kinematics, frame_jacobian, generalized_gravity,
+    jacobian_center_of_mass, nonlinear_effects,
 };
 use crate::model::Data;
 use crate::robot::{ContactPoint, Robot};
@@ -30,7 +30,10 @@ impl RobotDynamics {
         let nc = robot.contacts.len();
         Self {
             data: Data::new(&robot.model),
-            contact_points: vec![ContactPoint { joint: 0, position: Default::default(), rotation: Default::default() }; nc],
+            contact_points: vec![
+                ContactPoint { joint: 0, position: Default::default(), rotation: Default::default() };
+                nc
+            ],
             contact_jacobians: vec![Matrix6xX::zeros(nv); nc],
             contact_drifts: vec![Motion::ZERO; nc],
             base_jacobian: Matrix6xX::zeros(nv),

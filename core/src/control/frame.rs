@@ -111,9 +111,22 @@ impl ControlFrame {
                 step_duration: 0.0,
                 step_elapsed: 0.0,
             },
-            swing: vec![SwingReference { active: false, position: Vector3::zeros(), velocity: Vector3::zeros(), acceleration: Vector3::zeros() }; nc],
+            swing: vec![
+                SwingReference {
+                    active: false,
+                    position: Vector3::zeros(),
+                    velocity: Vector3::zeros(),
+                    acceleration: Vector3::zeros()
+                };
+                nc
+            ],
             forces: vec![ContactForce { active: false, force: Vector3::zeros() }; nc],
-            joints: JointReference { valid: false, q: robot.standing_q.clone(), v: DVector::zeros(nv), a: DVector::zeros(nv) },
+            joints: JointReference {
+                valid: false,
+                q: robot.standing_q.clone(),
+                v: DVector::zeros(nv),
+                a: DVector::zeros(nv),
+            },
             command: Command::with_joints(nj),
         }
     }

@@ -8,5 +8,7 @@ mod frame;
 mod stage;
 
 pub use dynamics::RobotDynamics;
-pub use frame::{ContactPlan, ControlFrame, ContactForce, JointReference, Phase, Plan, SwingReference};
-pub use stage::{OperatorCommand, Params, Stage, StageError, StageKind, StagePlugin, Task, TaskOutput, TaskPlugin, TickContext};
+pub use frame::{ContactForce, ContactPlan, ControlFrame, JointReference, Phase, Plan, SwingReference};
+pub use stage::{
+    OperatorCommand, Params, Stage, StageError, StageKind, StagePlugin, Task, TaskOutput, TaskPlugin, TickContext,
+};

@@ -99,7 +99,16 @@ pub struct Joint {
 
 impl Joint {
     #[allow(clippy::too_many_arguments)]
-    pub fn new(name: String, kind: JointKind, parent: usize, placement: Se3, axis: Vector3<f64>, idx_q: usize, idx_v: usize, limits: JointLimits) -> Joint {
+    pub fn new(
+        name: String,
+        kind: JointKind,
+        parent: usize,
+        placement: Se3,
+        axis: Vector3<f64>,
+        idx_q: usize,
+        idx_v: usize,
+        limits: JointLimits,
+    ) -> Joint {
         let k = skew(&axis);
         let rk = placement.rotation * k;
         let rodrigues = [rk, rk * k];

@@ -74,7 +74,16 @@ impl<'a> Builder<'a> {
         if roots.len() != 1 {
             return Err(ModelError::Roots(roots.len(), roots.join(", ")));
         }
-        let universe = Joint::new("universe".into(), JointKind::Universe, 0, Se3::identity(), Vector3::zeros(), 0, 0, JointLimits::NONE);
+        let universe = Joint::new(
+            "universe".into(),
+            JointKind::Universe,
+            0,
+            Se3::identity(),
+            Vector3::zeros(),
+            0,
+            0,
+            JointLimits::NONE,
+        );
         let model = Model {
             name: robot.name.clone(),
             joints: vec![universe],
@@ -90,7 +99,14 @@ impl<'a> Builder<'a> {
     }
 
     fn build(mut self) -> Result<Model, ModelError> {
-        let root = self.add_joint("root_joint".into(), JointKind::FreeFlyer, 0, Se3::identity(), Vector3::zeros(), JointLimits::NONE);
+        let root = self.add_joint(
+            "root_joint".into(),
+            JointKind::FreeFlyer,
+            0,
+            Se3::identity(),
+            Vector3::zeros(),
+            JointLimits::NONE,
+        );
         self.visit(self.root, root, Se3::identity())?;
         let n = self.model.joints.len();
         // Depth-first order: a subtree is a contiguous range of joint indices.
@@ -106,7 +122,15 @@ impl<'a> Builder<'a> {
         Ok(self.model)
     }
 
-    fn add_joint(&mut self, name: String, kind: JointKind, parent: usize, placement: Se3, axis: Vector3<f64>, limits: JointLimits) -> usize {
+    fn add_joint(
+        &mut self,
+        name: String,
+        kind: JointKind,
+        parent: usize,
+        placement: Se3,
+        axis: Vector3<f64>,
+        limits: JointLimits,
+    ) -> usize {
         let m = &mut self.model;
         let id = m.joints.len();
         m.joints.push(Joint::new(name, kind, parent, placement, axis, m.nq, m.nv, limits));
@@ -138,7 +162,10 @@ impl<'a> Builder<'a> {
                 urdf_rs::JointType::Continuous => JointKind::RevoluteUnbounded,
                 urdf_rs::JointType::Prismatic => JointKind::Prismatic,
                 ref other => {
-                    return Err(ModelError::UnsupportedJoint { joint: j.name.clone(), kind: format!("{other:?}").to_lowercase() });
+                    return Err(ModelError::UnsupportedJoint {
+                        joint: j.name.clone(),
+                        kind: format!("{other:?}").to_lowercase(),
+                    });
                 }
             };
             let axis = Vector3::from(j.axis.xyz.0);
@@ -148,8 +175,18 @@ impl<'a> Builder<'a> {
             }
             let l = &j.limit;
             let limits = match kind {
-                JointKind::RevoluteUnbounded => JointLimits { lower: f64::NEG_INFINITY, upper: f64::INFINITY, effort: positive_or_inf(l.effort), velocity: positive_or_inf(l.velocity) },
-                _ => JointLimits { lower: l.lower, upper: l.upper, effort: positive_or_inf(l.effort), velocity: positive_or_inf(l.velocity) },
+                JointKind::RevoluteUnbounded => JointLimits {
+                    lower: f64::NEG_INFINITY,
+                    upper: f64::INFINITY,
+                    effort: positive_or_inf(l.effort),
+                    velocity: positive_or_inf(l.velocity),
+                },
+                _ => JointLimits {
+                    lower: l.lower,
+                    upper: l.upper,
+                    effort: positive_or_inf(l.effort),
+                    velocity: positive_or_inf(l.velocity),
+                },
             };
             let id = self.add_joint(j.name.clone(), kind, joint, origin, axis / norm, limits);
             self.visit(&j.child.link, id, Se3::identity())?;

@@ -17,7 +17,9 @@ pub enum PluginError {
     Load { path: PathBuf, reason: String },
     #[error("{path} is not a stride plug-in (no symbol {symbol})")]
     NotAPlugin { path: PathBuf, symbol: String },
-    #[error("refusing plug-in {path}: it was built against another stride-core\n  plug-in: {plugin}\n  host:    {host}")]
+    #[error(
+        "refusing plug-in {path}: it was built against another stride-core\n  plug-in: {plugin}\n  host:    {host}"
+    )]
     Incompatible { path: PathBuf, plugin: CompatRecord, host: CompatRecord },
     #[error("plug-in {path} panicked while {what}: {message}")]
     Panicked { path: PathBuf, what: &'static str, message: String },
@@ -69,7 +71,8 @@ impl PluginLoader {
         let mut seen = Vec::new();
         for dir in &search_path {
             let Ok(entries) = std::fs::read_dir(dir) else { continue };
-            let mut files: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| plugin_name(p).is_some()).collect();
+            let mut files: Vec<PathBuf> =
+                entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| plugin_name(p).is_some()).collect();
             files.sort();
             for path in files {
                 let file = path.file_name().map(|f| f.to_os_string());
@@ -96,12 +99,15 @@ impl PluginLoader {
         self.search_path.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
     }
 
-
     fn unknown(&self, kind: &'static str, name: &str, known: Vec<&str>) -> PluginError {
         let refused = if self.refused.is_empty() {
             String::new()
         } else {
-            format!(" ({} refused: {})", self.refused.len(), self.refused.iter().map(|e| e.to_string().replace('\n', " ")).collect::<Vec<_>>().join("; "))
+            format!(
+                " ({} refused: {})",
+                self.refused.len(),
+                self.refused.iter().map(|e| e.to_string().replace('\n', " ")).collect::<Vec<_>>().join("; ")
+            )
         };
         PluginError::Unknown {
             kind,
@@ -183,12 +189,14 @@ fn load(path: &Path) -> Result<Option<LoadedPlugin>, PluginError> {
 /// Loads `path` as a plug-in: reads its compatibility record first, refuses
 /// any mismatch, then reads its manifest.
 pub fn load_plugin(path: &Path) -> Result<LoadedPlugin, PluginError> {
-    let name = plugin_name(path).ok_or_else(|| PluginError::Load { path: path.into(), reason: "not a dynamic library name".into() })?;
+    let name = plugin_name(path)
+        .ok_or_else(|| PluginError::Load { path: path.into(), reason: "not a dynamic library name".into() })?;
     // SAFETY: loading runs the library's initialisers; plug-ins are trusted code
     // the user asked for. The library is leaked: it is never unloaded, so
     // every `&'static` and fn pointer it hands out stays valid.
     let lib: &'static libloading::Library = unsafe {
-        let lib = libloading::Library::new(path).map_err(|e| PluginError::Load { path: path.into(), reason: e.to_string() })?;
+        let lib = libloading::Library::new(path)
+            .map_err(|e| PluginError::Load { path: path.into(), reason: e.to_string() })?;
         Box::leak(Box::new(lib))
     };
     let compat_symbol = format!("stride_plugin_compat_{name}");
@@ -196,7 +204,11 @@ pub fn load_plugin(path: &Path) -> Result<LoadedPlugin, PluginError> {
     // `extern "C" fn() -> CompatRecord`, a #[repr(C)] value type.
     let compat: libloading::Symbol<extern "C" fn() -> CompatRecord> = unsafe { lib.get(compat_symbol.as_bytes()) }
         .map_err(|_| PluginError::NotAPlugin { path: path.into(), symbol: compat_symbol.clone() })?;
-    let record = catch_unwind(|| compat()).map_err(|p| PluginError::Panicked { path: path.into(), what: "reporting its record", message: panic_message(&*p) })?;
+    let record = catch_unwind(|| compat()).map_err(|p| PluginError::Panicked {
+        path: path.into(),
+        what: "reporting its record",
+        message: panic_message(&*p),
+    })?;
     let host = CompatRecord::current();
     if record != host {
         return Err(PluginError::Incompatible { path: path.into(), plugin: record, host });
@@ -206,6 +218,10 @@ pub fn load_plugin(path: &Path) -> Result<LoadedPlugin, PluginError> {
     // Rust-ABI signature declared by `export_plugin!` is the one we name.
     let manifest: libloading::Symbol<fn() -> PluginManifest> = unsafe { lib.get(manifest_symbol.as_bytes()) }
         .map_err(|_| PluginError::NotAPlugin { path: path.into(), symbol: manifest_symbol })?;
-    let manifest = catch_unwind(*manifest).map_err(|p| PluginError::Panicked { path: path.into(), what: "listing its stages", message: panic_message(&*p) })?;
+    let manifest = catch_unwind(*manifest).map_err(|p| PluginError::Panicked {
+        path: path.into(),
+        what: "listing its stages",
+        message: panic_message(&*p),
+    })?;
     Ok(LoadedPlugin { path: path.into(), record, manifest })
 }

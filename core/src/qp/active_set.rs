@@ -62,7 +62,7 @@
 //! ([`ActiveSetSettings::warm_start`]); [`ActiveSetSolver::set_hint`] sets a hint
 //! explicitly.
 
-use super::{check_call, ConstraintRef, QpDuals, QpError, QpInfo, QpProblem, QpSolver, QpStatus};
+use super::{ConstraintRef, QpDuals, QpError, QpInfo, QpProblem, QpSolver, QpStatus, check_call};
 use nalgebra::{DMatrix, DVector};
 
 /// Tuning of [`ActiveSetSolver`].
@@ -572,8 +572,7 @@ impl QpSolver for ActiveSetSolver {
     fn solve(&mut self, problem: &QpProblem, x: &mut DVector<f64>) -> Result<QpInfo, QpError> {
         check_call((self.n, self.n_eq, self.n_ineq), problem, x)?;
         problem.check_sides()?;
-        let max_iterations =
-            self.settings.max_iterations.unwrap_or(10 * (self.n + self.n_eq + 2 * self.n_ineq) + 100);
+        let max_iterations = self.settings.max_iterations.unwrap_or(10 * (self.n + self.n_eq + 2 * self.n_ineq) + 100);
 
         // Reset the active set (keep the hint).
         for &id in &self.active {
@@ -598,7 +597,9 @@ impl QpSolver for ActiveSetSolver {
             self.add_constraint(problem, x, p, &mut iterations, max_iterations)?;
         }
         if !x.iter().all(|v| v.is_finite()) {
-            return Err(QpError::NumericalFailure { detail: "non-finite solution (NaN or ∞ in q, A_eq, b_eq or C?)" });
+            return Err(QpError::NumericalFailure {
+                detail: "non-finite solution (NaN or ∞ in q, A_eq, b_eq or C?)"
+            });
         }
 
         self.write_duals();

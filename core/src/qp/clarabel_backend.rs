@@ -15,11 +15,9 @@
 //! Clarabel has no warm start and its setup allocates, so each `solve` builds a new
 //! Clarabel solver; this backend is for reference and robustness, not the 1 kHz loop.
 
-use super::{check_call, ConstraintRef, QpDuals, QpError, QpInfo, QpProblem, QpSolver, QpStatus};
+use super::{ConstraintRef, QpDuals, QpError, QpInfo, QpProblem, QpSolver, QpStatus, check_call};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::DVector;
 
 /// Interior-point backend wrapping Clarabel.
@@ -152,8 +150,12 @@ impl QpSolver for ClarabelSolver {
             cones.push(SupportedConeT::NonnegativeConeT(m - n_eq));
         }
 
-        let mut solver = DefaultSolver::new(&p, problem.q.as_slice(), &a, &b, &cones, self.settings.clone())
-            .map_err(|_| QpError::NumericalFailure { detail: "Clarabel rejected the problem data (NaN or ∞ in P, q, A_eq or C?)" })?;
+        let mut solver =
+            DefaultSolver::new(&p, problem.q.as_slice(), &a, &b, &cones, self.settings.clone()).map_err(|_| {
+                QpError::NumericalFailure {
+                    detail: "Clarabel rejected the problem data (NaN or ∞ in P, q, A_eq or C?)",
+                }
+            })?;
         solver.solve();
         let sol = &solver.solution;
         let status = match sol.status {

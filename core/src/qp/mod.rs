@@ -349,22 +349,30 @@ pub fn make_solver(backend: QpBackend, n: usize, n_eq: usize, n_ineq: usize) -> 
 }
 
 /// Shared shape check of a solve call against a solver's own dimensions.
-pub(crate) fn check_call(
-    dims: (usize, usize, usize),
-    problem: &QpProblem,
-    x: &DVector<f64>,
-) -> Result<(), QpError> {
+pub(crate) fn check_call(dims: (usize, usize, usize), problem: &QpProblem, x: &DVector<f64>) -> Result<(), QpError> {
     problem.check_shapes()?;
     let (n, n_eq, n_ineq) = dims;
     let (pn, pe, pi) = problem.dims();
     if pn != n {
-        return Err(QpError::DimensionMismatch { what: "P (solver built for another n)", expected: (n, n), got: (pn, pn) });
+        return Err(QpError::DimensionMismatch {
+            what: "P (solver built for another n)",
+            expected: (n, n),
+            got: (pn, pn),
+        });
     }
     if pe != n_eq {
-        return Err(QpError::DimensionMismatch { what: "A_eq (solver built for another n_eq)", expected: (n_eq, n), got: (pe, n) });
+        return Err(QpError::DimensionMismatch {
+            what: "A_eq (solver built for another n_eq)",
+            expected: (n_eq, n),
+            got: (pe, n),
+        });
     }
     if pi != n_ineq {
-        return Err(QpError::DimensionMismatch { what: "C (solver built for another n_ineq)", expected: (n_ineq, n), got: (pi, n) });
+        return Err(QpError::DimensionMismatch {
+            what: "C (solver built for another n_ineq)",
+            expected: (n_ineq, n),
+            got: (pi, n),
+        });
     }
     if x.len() != n {
         return Err(QpError::DimensionMismatch { what: "x", expected: (n, 1), got: (x.len(), 1) });

@@ -193,12 +193,8 @@ fn random_problems_agree_and_satisfy_kkt() {
     for &(n, e, m) in &[(12, 0, 20), (30, 6, 40), (42, 18, 60)] {
         let mut clarabel = tight_clarabel(n, e, m);
         let mut active = ActiveSetSolver::new(n, e, m);
-        let mut active_cold = ActiveSetSolver::with_settings(
-            n,
-            e,
-            m,
-            ActiveSetSettings { warm_start: false, ..Default::default() },
-        );
+        let mut active_cold =
+            ActiveSetSolver::with_settings(n, e, m, ActiveSetSettings { warm_start: false, ..Default::default() });
         let mut max_act = 0;
         for seed in 0..20 {
             let qp = random_problem(n, e, m, 1000 * n as u64 + seed);
@@ -255,9 +251,8 @@ fn friction_cone_balance() {
             assert!(x.iter().all(|&r| r >= -1e-8), "{}: ρ = {x}", s.name());
             let kkt = kkt_residuals(&qp, &x, s.duals());
             assert!(kkt.max() < TOL, "{}: {kkt:?}", s.name());
-            let fit: f64 = (0..6)
-                .map(|k| ((0..12).map(|i| w[k][i] * x[i]).sum::<f64>() - w_des[k]).abs())
-                .fold(0.0, f64::max);
+            let fit: f64 =
+                (0..6).map(|k| ((0..12).map(|i| w[k][i] * x[i]).sum::<f64>() - w_des[k]).abs()).fold(0.0, f64::max);
             if f_max < 90.0 {
                 // 91 N per foot needed: both force limits active, with positive duals
                 assert!(s.duals().z_ineq.iter().all(|&z| z > 1.0), "{}: {}", s.name(), s.duals().z_ineq);

@@ -59,7 +59,9 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
         return Err(err("rate_hz", format!("expected a positive rate, got {}", cfg.rate_hz)).into());
     }
     let robot = Robot::load(&robot_dir(loaded)).map_err(|e| match e {
-        RobotError::NotFound(_) => BuildError::Config(err("robot", format!("unknown robot '{}': no robots/{0}/robot.toml", cfg.robot))),
+        RobotError::NotFound(_) => {
+            BuildError::Config(err("robot", format!("unknown robot '{}': no robots/{0}/robot.toml", cfg.robot)))
+        }
         other => BuildError::Robot(other),
     })?;
     let plugin_err = |error| BuildError::Plugin { path: file.to_path_buf(), error };
@@ -73,28 +75,40 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
         let span = stage_span(text, spanned.span(), starts.get(i + 1).copied());
         let stage = spanned.get_ref();
         let key = format!("stages[{i}]");
-        let here = |k: &str, msg: String| ConfigError::at_key(file, format!("{key}.{k}"), msg).located_in(text, span.clone());
+        let here =
+            |k: &str, msg: String| ConfigError::at_key(file, format!("{key}.{k}"), msg).located_in(text, span.clone());
         let entry = registry.stage(&stage.plugin).map_err(|e| match e {
             PluginError::Unknown { .. } => BuildError::Config(here("plugin", e.to_string())),
             other => plugin_err(other),
         })?;
         if entry.kind != stage.stage {
-            return Err(here("stage", format!("plug-in '{}' is a {} stage, not {}", stage.plugin, entry.kind.as_str(), stage.stage.as_str())).into());
+            return Err(here(
+                "stage",
+                format!("plug-in '{}' is a {} stage, not {}", stage.plugin, entry.kind.as_str(), stage.stage.as_str()),
+            )
+            .into());
         }
         let rate = stage.rate_hz.unwrap_or(cfg.rate_hz);
         let divider = (cfg.rate_hz / rate).round();
         if !(rate > 0.0) || divider < 1.0 || (divider * rate - cfg.rate_hz).abs() > 1e-9 * cfg.rate_hz {
-            return Err(here("rate_hz", format!("{rate} Hz does not divide the control rate {} Hz evenly", cfg.rate_hz)).into());
+            return Err(here(
+                "rate_hz",
+                format!("{rate} Hz does not divide the control rate {} Hz evenly", cfg.rate_hz),
+            )
+            .into());
         }
         let mut tasks = Vec::with_capacity(stage.tasks.len());
         for (j, task) in stage.tasks.iter().enumerate() {
             let task_key = format!("{key}.tasks[{j}]");
             let span = task_span(text, span.clone(), j);
             let kind = task.get("kind").and_then(|k| k.as_str()).ok_or_else(|| {
-                ConfigError::at_key(file, format!("{task_key}.kind"), "every task needs `kind = \"<task plug-in>\"`").located_in_or_at_start(text, span.clone())
+                ConfigError::at_key(file, format!("{task_key}.kind"), "every task needs `kind = \"<task plug-in>\"`")
+                    .located_in_or_at_start(text, span.clone())
             })?;
             let task_entry = registry.task(kind).map_err(|e| match e {
-                PluginError::Unknown { .. } => BuildError::Config(ConfigError::at_key(file, format!("{task_key}.kind"), e.to_string()).located_in(text, span.clone())),
+                PluginError::Unknown { .. } => BuildError::Config(
+                    ConfigError::at_key(file, format!("{task_key}.kind"), e.to_string()).located_in(text, span.clone()),
+                ),
                 other => plugin_err(other),
             })?;
             let mut table = task.clone();
@@ -103,12 +117,15 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
             table.remove("name");
             let name = table.get("name").and_then(|n| n.as_str()).unwrap_or(kind).to_string();
             let params = Params::new(&table, file, text, span.clone(), &task_key);
-            let created = guarded_create(file, &task_key, || (task_entry.create)(&params, &robot)).map_err(|e| e.located_in(text, span.clone()))?;
-            tasks.push(Box::new(GuardedTask::new(format!("{}/{name}", stage.plugin), created)) as Box<dyn crate::control::Task>);
+            let created = guarded_create(file, &task_key, || (task_entry.create)(&params, &robot))
+                .map_err(|e| e.located_in(text, span.clone()))?;
+            tasks.push(Box::new(GuardedTask::new(format!("{}/{name}", stage.plugin), created))
+                as Box<dyn crate::control::Task>);
         }
         let params_key = format!("{key}.params");
         let params = Params::new(&stage.params, file, text, span.clone(), &params_key).with_tasks(tasks);
-        let created = guarded_create(file, &params_key, || (entry.create)(&params, &robot)).map_err(|e| e.located_in(text, span.clone()))?;
+        let created = guarded_create(file, &params_key, || (entry.create)(&params, &robot))
+            .map_err(|e| e.located_in(text, span.clone()))?;
         slots.push(StageSlot {
             name: stage.stage.as_str().to_string(),
             plugin: stage.plugin.clone(),
@@ -124,7 +141,11 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
 /// Calls a plug-in factory behind the panic boundary.
 fn guarded_create<T>(file: &Path, key: &str, f: impl FnOnce() -> Result<T, ConfigError>) -> Result<T, ConfigError> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).unwrap_or_else(|p| {
-        Err(ConfigError::at_key(file, key, format!("panicked while reading its parameters: {}", crate::plugin::panic_message(&*p))))
+        Err(ConfigError::at_key(
+            file,
+            key,
+            format!("panicked while reading its parameters: {}", crate::plugin::panic_message(&*p)),
+        ))
     })
 }
 
@@ -180,7 +201,11 @@ mod tests {
         let first = TEXT.find("[[stages]]").unwrap();
         let second = TEXT.rfind("[[stages]]").unwrap();
         let span = stage_span(TEXT, first..first + 10, Some(second));
-        assert!(TEXT[span.clone()].contains("kp = 1") && TEXT[span.clone()].contains("kind = \"y\"") && !TEXT[span].contains("plugin = \"b\""));
+        assert!(
+            TEXT[span.clone()].contains("kp = 1")
+                && TEXT[span.clone()].contains("kind = \"y\"")
+                && !TEXT[span].contains("plugin = \"b\"")
+        );
         let span = stage_span(TEXT, second..second + 10, None);
         assert!(TEXT[span.clone()].contains("plugin = \"b\"") && !TEXT[span].contains("scenario"));
         // An inline table's span is already whole.
@@ -192,7 +217,10 @@ mod tests {
         let first = TEXT.find("[[stages]]").unwrap();
         let stage = stage_span(TEXT, first..first + 10, TEXT.rfind("[[stages]]"));
         assert_eq!(TEXT[task_span(TEXT, stage.clone(), 1)].trim(), "[[stages.tasks]]\nkind = \"y\"");
-        assert!(TEXT[task_span(TEXT, stage.clone(), 0)].contains("\"x\"") && !TEXT[task_span(TEXT, stage.clone(), 0)].contains("\"y\""));
+        assert!(
+            TEXT[task_span(TEXT, stage.clone(), 0)].contains("\"x\"")
+                && !TEXT[task_span(TEXT, stage.clone(), 0)].contains("\"y\"")
+        );
         assert_eq!(task_span(TEXT, stage.clone(), 5), stage);
     }
 }

@@ -158,7 +158,9 @@ impl Controller {
         if !self.safe_mode {
             match safety::sanitize_command(&self.robot, &mut self.frame.command) {
                 Ok(n) => self.clamped_torques += n as u64,
-                Err(message) => self.enter_safe_mode(Fault { tick, time_s: state.stamp, source: "command".into(), message }),
+                Err(message) => {
+                    self.enter_safe_mode(Fault { tick, time_s: state.stamp, source: "command".into(), message })
+                }
             }
         }
         if self.safe_mode {
@@ -213,7 +215,8 @@ impl Controller {
             s.contact_force[k] = self.frame.forces[k].force.into();
             s.contact_position[k] = self.dynamics.contact_points[k].position.into();
             let swing = &self.frame.swing[k];
-            s.contact_reference[k] = if swing.active { swing.position } else { self.dynamics.contact_points[k].position }.into();
+            s.contact_reference[k] =
+                if swing.active { swing.position } else { self.dynamics.contact_points[k].position }.into();
         }
     }
 }

@@ -20,7 +20,13 @@ pub struct Fault {
 pub fn check_state(robot: &Robot, state: &State) -> Result<(), String> {
     let m = &robot.model;
     if state.q.len() != m.nq || state.v.len() != m.nv {
-        return Err(format!("state has nq = {}, nv = {}; the robot needs {} and {}", state.q.len(), state.v.len(), m.nq, m.nv));
+        return Err(format!(
+            "state has nq = {}, nv = {}; the robot needs {} and {}",
+            state.q.len(),
+            state.v.len(),
+            m.nq,
+            m.nv
+        ));
     }
     if state.q.iter().chain(&state.v).any(|x| !x.is_finite()) {
         return Err("state has a non-finite value".into());
@@ -38,7 +44,8 @@ pub fn check_state(robot: &Robot, state: &State) -> Result<(), String> {
 /// gains to be non-negative. Returns how many torques were clamped.
 pub fn sanitize_command(robot: &Robot, cmd: &mut Command) -> Result<usize, String> {
     let n = robot.joints.len();
-    if cmd.tau_ff.len() != n || cmd.q_des.len() != n || cmd.qd_des.len() != n || cmd.kp.len() != n || cmd.kd.len() != n {
+    if cmd.tau_ff.len() != n || cmd.q_des.len() != n || cmd.qd_des.len() != n || cmd.kp.len() != n || cmd.kd.len() != n
+    {
         return Err(format!("command is not sized for {n} joints"));
     }
     let mut clamped = 0;

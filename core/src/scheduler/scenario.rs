@@ -27,7 +27,13 @@ impl Scenario {
         } else {
             Phase::Walk
         };
-        let scheduled = c.walk.changes.iter().filter(|ch| ch.at_s <= t).max_by(|a, b| a.at_s.total_cmp(&b.at_s)).map_or(c.walk.velocity, |ch| ch.velocity);
+        let scheduled = c
+            .walk
+            .changes
+            .iter()
+            .filter(|ch| ch.at_s <= t)
+            .max_by(|a, b| a.at_s.total_cmp(&b.at_s))
+            .map_or(c.walk.velocity, |ch| ch.velocity);
         let velocity = match phase {
             Phase::Walk => live.unwrap_or(scheduled),
             _ => [0.0; 3],
@@ -46,7 +52,10 @@ mod tests {
         let s = Scenario::new(ScenarioConfig {
             stand_until_s: 0.5,
             step_in_place_until_s: 1.5,
-            walk: WalkConfig { velocity: [1.0, 0.0, 0.0], changes: vec![VelocityChange { at_s: 5.0, velocity: [0.5, 0.1, 0.2] }] },
+            walk: WalkConfig {
+                velocity: [1.0, 0.0, 0.0],
+                changes: vec![VelocityChange { at_s: 5.0, velocity: [0.5, 0.1, 0.2] }],
+            },
             push: vec![],
         });
         assert_eq!(s.operator_at(0.2, None), OperatorCommand { phase: Phase::Stand, velocity: [0.0; 3] });

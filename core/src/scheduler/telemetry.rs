@@ -76,7 +76,10 @@ pub fn telemetry_queue(capacity: usize, template: &TelemetrySample) -> (Telemetr
     for _ in 0..capacity {
         free_tx.send(Box::new(template.clone())).expect("queue has room");
     }
-    (TelemetryQueue { free: free_rx, filled: filled_tx, dropped: 0 }, TelemetrySink { filled: filled_rx, free: free_tx })
+    (
+        TelemetryQueue { free: free_rx, filled: filled_tx, dropped: 0 },
+        TelemetrySink { filled: filled_rx, free: free_tx },
+    )
 }
 
 impl TelemetryQueue {
@@ -96,7 +99,10 @@ impl TelemetryQueue {
 
 impl TelemetrySink {
     /// The next sample, waiting at most `timeout`; `None` on timeout or when the tick side is gone.
-    pub fn recv_timeout(&self, timeout: std::time::Duration) -> Result<Box<TelemetrySample>, std::sync::mpsc::RecvTimeoutError> {
+    pub fn recv_timeout(
+        &self,
+        timeout: std::time::Duration,
+    ) -> Result<Box<TelemetrySample>, std::sync::mpsc::RecvTimeoutError> {
         self.filled.recv_timeout(timeout)
     }
 

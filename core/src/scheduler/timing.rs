@@ -38,7 +38,11 @@ impl LatencyHistogram {
 
     #[inline]
     pub fn record(&mut self, ns: u64) {
-        let bin = if (ns as f64) <= MIN_NS { 0 } else { (((ns as f64 / MIN_NS).log10() * PER_DECADE) as usize).min(BINS - 1) };
+        let bin = if (ns as f64) <= MIN_NS {
+            0
+        } else {
+            (((ns as f64 / MIN_NS).log10() * PER_DECADE) as usize).min(BINS - 1)
+        };
         self.counts[bin] += 1;
         self.total += 1;
         self.max_ns = self.max_ns.max(ns);

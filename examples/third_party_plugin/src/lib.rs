@@ -109,14 +109,22 @@ impl PostureHold {
 }
 
 /// Expands a per-joint parameter, or reports its key with what was expected.
-fn per_joint(given: &Option<PerJoint>, default: Vec<f64>, n: usize, name: &str, params: &Params) -> Result<Vec<f64>, ConfigError> {
+fn per_joint(
+    given: &Option<PerJoint>,
+    default: Vec<f64>,
+    n: usize,
+    name: &str,
+    params: &Params,
+) -> Result<Vec<f64>, ConfigError> {
     let key = format!("{}.{name}", params.key);
     let values = match given {
         None => default,
         Some(PerJoint::One(x)) => vec![*x; n],
         Some(PerJoint::Each(v)) if v.len() == n => v.clone(),
         Some(PerJoint::Each(v)) => {
-            return Err(params.error(&key, format!("expected one value or {n} values (one per joint), got {}", v.len())));
+            return Err(
+                params.error(&key, format!("expected one value or {n} values (one per joint), got {}", v.len()))
+            );
         }
     };
     if let Some(bad) = values.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
@@ -136,17 +144,23 @@ impl StagePlugin for PostureHold {
             return Err(params.error(&key("ramp_s"), format!("expected a duration ≥ 0 [s], got {}", p.ramp_s)));
         }
         if !(0.0..=1.0).contains(&p.initial_stiffness) {
-            return Err(params.error(&key("initial_stiffness"), format!("expected a fraction in [0, 1], got {}", p.initial_stiffness)));
+            return Err(params.error(
+                &key("initial_stiffness"),
+                format!("expected a fraction in [0, 1], got {}", p.initial_stiffness),
+            ));
         }
         let n = robot.model.n_actuated();
         let names: Vec<&str> = robot.model.actuated_joint_names().collect();
         let mut posture: Vec<f64> = robot.standing_q.iter().skip(7).copied().collect();
         for (joint, angle) in &p.posture {
             let Some(j) = names.iter().position(|n| n == joint) else {
-                return Err(params.error(&key("posture"), format!("unknown joint `{joint}`, expected one of {}", names.join(", "))));
+                return Err(params
+                    .error(&key("posture"), format!("unknown joint `{joint}`, expected one of {}", names.join(", "))));
             };
             if !angle.is_finite() {
-                return Err(params.error(&key("posture"), format!("joint `{joint}`: expected a finite angle, got {angle}")));
+                return Err(
+                    params.error(&key("posture"), format!("joint `{joint}`: expected a finite angle, got {angle}"))
+                );
             }
             posture[j] = *angle;
         }

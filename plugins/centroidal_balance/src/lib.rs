@@ -167,13 +167,25 @@ impl StagePlugin for CentroidalBalance {
         if p.edges < 3 {
             return Err(params.error(&key("edges"), "a friction pyramid needs at least 3 edges"));
         }
-        for (name, v) in [("com_kp", &p.com_kp[..]), ("com_kd", &p.com_kd[..]), ("orientation_kp", &p.orientation_kp[..]), ("orientation_kd", &p.orientation_kd[..]), ("momentum_kd", &p.momentum_kd[..]), ("orientation_ki", &p.orientation_ki[..]), ("orientation_integral_limit", &[p.orientation_integral_limit][..]), ("wrench_weights", &p.wrench_weights[..])] {
+        for (name, v) in [
+            ("com_kp", &p.com_kp[..]),
+            ("com_kd", &p.com_kd[..]),
+            ("orientation_kp", &p.orientation_kp[..]),
+            ("orientation_kd", &p.orientation_kd[..]),
+            ("momentum_kd", &p.momentum_kd[..]),
+            ("orientation_ki", &p.orientation_ki[..]),
+            ("orientation_integral_limit", &[p.orientation_integral_limit][..]),
+            ("wrench_weights", &p.wrench_weights[..]),
+        ] {
             if !nonneg(v) {
                 return Err(params.error(&key(name), "values must be finite and ≥ 0"));
             }
         }
         if !(p.regularization > 0.0 && p.regularization.is_finite()) {
-            return Err(params.error(&key("regularization"), "regularization α must be finite and > 0 (it keeps the QP strictly convex)"));
+            return Err(params.error(
+                &key("regularization"),
+                "regularization α must be finite and > 0 (it keeps the QP strictly convex)",
+            ));
         }
         let f_max = p.max_normal_force.unwrap_or(f64::INFINITY);
         if !(p.min_normal_force >= 0.0 && p.min_normal_force.is_finite() && f_max >= p.min_normal_force) {
@@ -253,7 +265,9 @@ impl CentroidalBalance {
     fn wrench_target_for(&self, ctx: &TickContext, frame: &ControlFrame, e: &Vector3<f64>) -> Vector6<f64> {
         let d = &ctx.dynamics.data;
         let plan = &frame.plan;
-        let acc = self.com_kp.component_mul(&(plan.com - d.com)) + self.com_kd.component_mul(&(plan.com_velocity - d.vcom)) + plan.com_acceleration;
+        let acc = self.com_kp.component_mul(&(plan.com - d.com))
+            + self.com_kd.component_mul(&(plan.com_velocity - d.vcom))
+            + plan.com_acceleration;
         let r = d.o_m_i[1].rotation;
         let omega = r * ctx.v.fixed_rows::<3>(3);
         let wdot = self.ori_kp.component_mul(e)
@@ -322,7 +336,11 @@ impl CentroidalBalance {
             Err(QpError::NumericalFailure { detail: "non-finite wrench target" })
         };
         let result = result.and_then(|()| {
-            if self.rho.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(QpError::NumericalFailure { detail: "non-finite solution" }) }
+            if self.rho.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(QpError::NumericalFailure { detail: "non-finite solution" })
+            }
         });
         match result {
             Ok(()) => {
@@ -340,7 +358,11 @@ impl CentroidalBalance {
             Err(e) => {
                 self.qp_failures += 1;
                 let n_on = self.stance.iter().filter(|s| **s).count();
-                let fz = if n_on > 0 { (self.mass * self.gravity.norm() / n_on as f64).clamp(self.f_min, self.f_max) } else { 0.0 };
+                let fz = if n_on > 0 {
+                    (self.mass * self.gravity.norm() / n_on as f64).clamp(self.f_min, self.f_max)
+                } else {
+                    0.0
+                };
                 for k in 0..nc {
                     self.forces[k] = if self.stance[k] { Vector3::new(0.0, 0.0, fz) } else { Vector3::zeros() };
                 }

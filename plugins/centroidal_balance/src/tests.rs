@@ -23,7 +23,10 @@ fn friction_cone_never_violated() {
     let mut fx = Fixture::point_foot();
     let mut rng = SplitMix64::new(42);
     for backend in ["active_set", "clarabel"] {
-        let mut bal = make(&format!("mu = 0.5\nedges = 4\nmin_normal_force = 5.0\nmax_normal_force = 400.0\nbackend = '{backend}'"), &fx);
+        let mut bal = make(
+            &format!("mu = 0.5\nedges = 4\nmin_normal_force = 5.0\nmax_normal_force = 400.0\nbackend = '{backend}'"),
+            &fx,
+        );
         for trial in 0..300 {
             if trial % 20 == 0 {
                 fx.randomize(trial, 0.1, 0.5);
@@ -151,7 +154,15 @@ fn standing_holds_the_weight_and_bad_input_falls_back() {
 #[test]
 fn bad_params_rejected() {
     let fx = Fixture::point_foot();
-    for bad in ["mu = 0.0", "edges = 2", "regularization = 0.0", "min_normal_force = 10.0\nmax_normal_force = 5.0", "backend = 'osqp'", "com_kp = [1, 2]", "foo = 1"] {
+    for bad in [
+        "mu = 0.0",
+        "edges = 2",
+        "regularization = 0.0",
+        "min_normal_force = 10.0\nmax_normal_force = 5.0",
+        "backend = 'osqp'",
+        "com_kp = [1, 2]",
+        "foo = 1",
+    ] {
         assert!(with_params(bad, &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).is_err(), "{bad} accepted");
     }
 }
@@ -182,7 +193,11 @@ fn timing_point_foot() {
                 bal.process(&fx.ctx(), &mut frame).unwrap();
                 t.push(s.elapsed().as_secs_f64() * 1e6);
             }
-            println!("centroidal_balance {backend} point_foot {}: median {:.1} µs", if single { "single" } else { "double" }, median_us(&mut t));
+            println!(
+                "centroidal_balance {backend} point_foot {}: median {:.1} µs",
+                if single { "single" } else { "double" },
+                median_us(&mut t)
+            );
         }
     }
 }
@@ -214,7 +229,10 @@ fn orientation_integral_accumulates_the_error_and_is_clamped() {
     // a constant 0.1 rad yaw error of the plan
     let yaw = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), 0.1);
     frame.plan.base_rotation = yaw.matrix() * frame.plan.base_rotation;
-    let mut bal = make("orientation_kp = [0, 0, 0]\norientation_kd = [0, 0, 0]\norientation_ki = [0, 0, 2]\norientation_integral_limit = 0.05", &fx);
+    let mut bal = make(
+        "orientation_kp = [0, 0, 0]\norientation_kd = [0, 0, 0]\norientation_ki = [0, 0, 2]\norientation_integral_limit = 0.05",
+        &fx,
+    );
     let izz = CentroidalBalance::composite_inertia(&fx.ctx())[(2, 2)];
     let ctx = fx.ctx(); // dt = 1 ms
     for _ in 0..300 {

@@ -99,7 +99,9 @@ use nominal::{Gait, Nominal, Side};
 use serde::Deserialize;
 use step_qp::{StepInputs, StepQp, StepSolution, Weights};
 use stride_core::config::ConfigError;
-use stride_core::control::{ControlFrame, Params, Phase, RobotDynamics, Stage, StageError, StageKind, StagePlugin, TickContext};
+use stride_core::control::{
+    ControlFrame, Params, Phase, RobotDynamics, Stage, StageError, StageKind, StagePlugin, TickContext,
+};
 use stride_core::nalgebra::{DVector, Matrix3, Vector3};
 use stride_core::qp::QpBackend;
 use stride_core::robot::Robot;
@@ -236,7 +238,11 @@ pub fn slew(current: [f64; 3], target: [f64; 3], limit: [f64; 3], dt: f64) -> [f
     let mut out = current;
     for k in 0..3 {
         let step = limit[k] * dt;
-        out[k] = if step.is_finite() && step >= 0.0 { current[k] + (target[k] - current[k]).clamp(-step, step) } else { target[k] };
+        out[k] = if step.is_finite() && step >= 0.0 {
+            current[k] + (target[k] - current[k]).clamp(-step, step)
+        } else {
+            target[k]
+        };
     }
     out
 }
@@ -267,11 +273,7 @@ pub fn leash_heading(heading: f64, yaw: f64, leash: f64) -> f64 {
         return heading;
     }
     let e = (heading - yaw + PI).rem_euclid(2.0 * PI) - PI;
-    if e.abs() > leash {
-        heading - e + e.signum() * leash
-    } else {
-        heading
-    }
+    if e.abs() > leash { heading - e + e.signum() * leash } else { heading }
 }
 
 fn yaw_of(r: &Matrix3<f64>) -> f64 {
@@ -320,15 +322,32 @@ impl DcmPlanner {
             ("w_max", p.w_min.is_finite() && p.w_max.is_finite() && p.w_min < p.w_max && l_p + p.w_min > 0.0),
             ("weights", {
                 let w = &p.weights;
-                w.step.iter().chain(w.offset.iter()).chain(w.slack.iter()).chain([w.tau].iter()).all(|x| x.is_finite() && *x > 0.0)
+                w.step
+                    .iter()
+                    .chain(w.offset.iter())
+                    .chain(w.slack.iter())
+                    .chain([w.tau].iter())
+                    .all(|x| x.is_finite() && *x > 0.0)
             }),
         ];
         for (key, ok) in checks {
             if !ok {
-                return Err(format!("invalid `{key}` (needs max_acceleration, max_yaw_acceleration, heading_leash > 0, 0 < t_min < t_max, shortening_rate ≥ 0, commit_horizon ≥ 0, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"));
+                return Err(format!(
+                    "invalid `{key}` (needs max_acceleration, max_yaw_acceleration, heading_leash > 0, 0 < t_min < t_max, shortening_rate ≥ 0, commit_horizon ≥ 0, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"
+                ));
             }
         }
-        let gait = Gait { omega, t_min: p.t_min, t_max: p.t_max, t_nom_max: p.t_nom_max, l_min: p.l_min, l_max: p.l_max, w_min: p.w_min, w_max: p.w_max, l_p };
+        let gait = Gait {
+            omega,
+            t_min: p.t_min,
+            t_max: p.t_max,
+            t_nom_max: p.t_nom_max,
+            l_min: p.l_min,
+            l_max: p.l_max,
+            w_min: p.w_min,
+            w_max: p.w_max,
+            l_p,
+        };
         let stance = match p.first_stance {
             FirstStance::Left => Side::Left,
             FirstStance::Right => Side::Right,
@@ -396,12 +415,14 @@ impl DcmPlanner {
             tau_min = tau_min.max(self.solution.tau * (-g.omega * self.params.shortening_rate * dt).exp());
         }
         let tau_min = tau_min.min(tau_max);
-        let tau_bounds = if self.params.adapt_timing {
-            [tau_min, tau_max]
-        } else {
-            [nominal.tau, nominal.tau]
-        };
-        StepInputs { nominal, alpha, u_bounds: g.step_bounds(self.stance), b_bounds: g.offset_bounds(self.stance), tau_bounds }
+        let tau_bounds = if self.params.adapt_timing { [tau_min, tau_max] } else { [nominal.tau, nominal.tau] };
+        StepInputs {
+            nominal,
+            alpha,
+            u_bounds: g.step_bounds(self.stance),
+            b_bounds: g.offset_bounds(self.stance),
+            tau_bounds,
+        }
     }
 
     fn begin_step(&mut self, time: f64, v: [f64; 2]) {
@@ -429,7 +450,11 @@ impl DcmPlanner {
         let u0 = self.feet[Self::feet_slot(self.stance)];
         let (s, c) = self.heading.sin_cos();
         let u = self.solution.u;
-        Vector3::new(u0.x + c * u[0] - s * u[1], u0.y + s * u[0] + c * u[1], self.params.ground_height + self.params.contact_height)
+        Vector3::new(
+            u0.x + c * u[0] - s * u[1],
+            u0.y + s * u[0] + c * u[1],
+            self.params.ground_height + self.params.contact_height,
+        )
     }
 
     /// Solves this tick's QP, or falls back (counted).
@@ -482,7 +507,10 @@ impl Stage for DcmPlanner {
             contact_height: self.params.contact_height,
         };
         let (il, ir) = (self.idx[0], self.idx[1]);
-        if il >= dynm.contact_points.len() || ir >= dynm.contact_points.len() || frame.plan.contacts.len() < dynm.contact_points.len() {
+        if il >= dynm.contact_points.len()
+            || ir >= dynm.contact_points.len()
+            || frame.plan.contacts.len() < dynm.contact_points.len()
+        {
             return Err(StageError::new("dcm_planner: contact count differs from the robot it was created for"));
         }
         let foot = [dynm.contact_points[il].position, dynm.contact_points[ir].position];
@@ -537,7 +565,8 @@ impl Stage for DcmPlanner {
         };
         let v = [v[0] + self.velocity_bias[0], v[1] + self.velocity_bias[1]];
         if self.heading.abs() > std::f64::consts::PI {
-            self.heading = (self.heading + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+            self.heading =
+                (self.heading + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
         }
 
         // --- mode transitions ---
@@ -602,7 +631,12 @@ impl Stage for DcmPlanner {
         let ground = p.ground_height;
         let zc = ground + self.z_c;
         for cp in plan.contacts.iter_mut() {
-            *cp = stride_core::control::ContactPlan { stance: true, target: Vector3::zeros(), swing_elapsed: 0.0, swing_duration: 0.0 };
+            *cp = stride_core::control::ContactPlan {
+                stance: true,
+                target: Vector3::zeros(),
+                swing_elapsed: 0.0,
+                swing_duration: 0.0,
+            };
         }
         plan.base_rotation = rz(self.heading);
         plan.base_angular_velocity = Vector3::new(0.0, 0.0, yaw_rate);
@@ -633,14 +667,20 @@ impl Stage for DcmPlanner {
                 let (si, wi) = (self.side_index(self.stance), self.side_index(self.stance.other()));
                 let u0 = self.feet[Self::feet_slot(self.stance)];
                 plan.contacts[si].target = u0;
-                plan.contacts[wi] = stride_core::control::ContactPlan { stance: false, target: self.landing_point(), swing_elapsed: t, swing_duration: t_step };
+                plan.contacts[wi] = stride_core::control::ContactPlan {
+                    stance: false,
+                    target: self.landing_point(),
+                    swing_elapsed: t,
+                    swing_duration: t_step,
+                };
                 let (s, cth) = self.heading.sin_cos();
                 let b = self.solution.b;
                 plan.dcm_offset = Vector3::new(cth * b[0] - s * b[1], s * b[0] + cth * b[1], 0.0);
                 if finite3(&c) && finite3(&vc) {
                     plan.com = Vector3::new(c.x, c.y, zc);
                     plan.com_velocity = Vector3::new(vc.x, vc.y, 0.0);
-                    plan.com_acceleration = Vector3::new(omega * omega * (c.x - u0.x), omega * omega * (c.y - u0.y), 0.0);
+                    plan.com_acceleration =
+                        Vector3::new(omega * omega * (c.x - u0.x), omega * omega * (c.y - u0.y), 0.0);
                 } else {
                     plan.com = Vector3::new(u0.x, u0.y, zc);
                     plan.com_velocity = Vector3::zeros();
@@ -654,7 +694,11 @@ impl Stage for DcmPlanner {
     }
 
     fn counters(&self) -> Vec<(&'static str, f64)> {
-        vec![("qp_failures", self.qp_failures as f64), ("steps", self.steps as f64), ("early_touchdowns", self.early_touchdowns as f64)]
+        vec![
+            ("qp_failures", self.qp_failures as f64),
+            ("steps", self.steps as f64),
+            ("early_touchdowns", self.early_touchdowns as f64),
+        ]
     }
 }
 

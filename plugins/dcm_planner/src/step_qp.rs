@@ -17,7 +17,7 @@
 
 use crate::nominal::Nominal;
 use stride_core::nalgebra::DVector;
-use stride_core::qp::{make_solver, QpBackend, QpError, QpInfo, QpProblem, QpSolver};
+use stride_core::qp::{QpBackend, QpError, QpInfo, QpProblem, QpSolver, make_solver};
 
 pub const N: usize = 7;
 pub const N_EQ: usize = 2;
@@ -92,7 +92,15 @@ impl StepQp {
             qp.c[(k, 3 + k)] = 1.0;
             qp.c[(k, 5 + k)] = 1.0;
         }
-        let w = [weights.step[0], weights.step[1], weights.tau, weights.offset[0], weights.offset[1], weights.slack[0], weights.slack[1]];
+        let w = [
+            weights.step[0],
+            weights.step[1],
+            weights.tau,
+            weights.offset[0],
+            weights.offset[1],
+            weights.slack[0],
+            weights.slack[1],
+        ];
         for (i, wi) in w.iter().enumerate() {
             qp.p[(i, i)] = 2.0 * wi;
         }

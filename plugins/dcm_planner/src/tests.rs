@@ -15,7 +15,17 @@ fn planner(robot: &Robot, f: impl FnOnce(&mut DcmPlannerParams)) -> DcmPlanner {
 }
 
 fn gait() -> Gait {
-    Gait { omega: 3.8, t_min: 0.2, t_max: 0.5, t_nom_max: 0.35, l_min: -0.5, l_max: 0.5, w_min: -0.1, w_max: 0.3, l_p: 0.21 }
+    Gait {
+        omega: 3.8,
+        t_min: 0.2,
+        t_max: 0.5,
+        t_nom_max: 0.35,
+        l_min: -0.5,
+        l_max: 0.5,
+        w_min: -0.1,
+        w_max: 0.3,
+        l_p: 0.21,
+    }
 }
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -150,7 +160,11 @@ fn check_solution(inp: &StepInputs, s: &StepSolution) {
     let tol = 1e-9;
     assert!(s.u[0] >= ux[0] - tol && s.u[0] <= ux[1] + tol, "{s:?}");
     assert!(s.u[1] >= uy[0] - tol && s.u[1] <= uy[1] + tol, "{s:?}");
-    assert!(s.tau >= inp.tau_bounds[0] * (1.0 - 1e-12) && s.tau <= inp.tau_bounds[1] * (1.0 + 1e-12), "{s:?} {:?}", inp.tau_bounds);
+    assert!(
+        s.tau >= inp.tau_bounds[0] * (1.0 - 1e-12) && s.tau <= inp.tau_bounds[1] * (1.0 + 1e-12),
+        "{s:?} {:?}",
+        inp.tau_bounds
+    );
     let (bx, by) = inp.b_bounds;
     assert!(s.b[0] + s.slack[0] >= bx[0] - tol && s.b[0] + s.slack[0] <= bx[1] + tol);
     assert!(s.b[1] + s.slack[1] >= by[0] - tol && s.b[1] + s.slack[1] <= by[1] + tol);
@@ -220,7 +234,10 @@ fn push_forward_steps_farther_and_sooner() {
     let n = ia.nominal;
     let ta = sa.tau.ln() / adapt.gait.omega;
     let tf = sf.tau.ln() / fixed.gait.omega;
-    eprintln!("nominal T {:.4} u {:?}; adaptive T {ta:.4} u {:?} b {:?}; fixed T {tf:.4} u {:?} b {:?}", n.t, n.u, sa.u, sa.b, sf.u, sf.b);
+    eprintln!(
+        "nominal T {:.4} u {:?}; adaptive T {ta:.4} u {:?} b {:?}; fixed T {tf:.4} u {:?} b {:?}",
+        n.t, n.u, sa.u, sa.b, sf.u, sf.b
+    );
     assert!(sa.u[0] > n.u[0] + 0.02, "steps farther: {sa:?}");
     assert!(ta < n.t - 0.01, "steps sooner: {ta} vs {}", n.t);
     assert!(close(tf, n.t, 1e-12), "fixed timing keeps T_nom: {tf}");
@@ -291,7 +308,12 @@ fn step_is_committed_inside_the_commit_horizon() {
     let inside = replan(&mut pl, t_step - 0.9 * h);
     assert_eq!((inside.u, inside.tau), (committed.u, committed.tau), "inside the horizon");
     let outside = replan(&mut pl, t_step - 1.1 * h);
-    assert!(outside.u[0] > committed.u[0] + 0.02, "outside the horizon the step moves: {:?} vs {:?}", outside.u, committed.u);
+    assert!(
+        outside.u[0] > committed.u[0] + 0.02,
+        "outside the horizon the step moves: {:?} vs {:?}",
+        outside.u,
+        committed.u
+    );
     assert_eq!(pl.qp_failures, 0);
 }
 
@@ -428,7 +450,8 @@ fn lipm_run(
 fn lipm_step_in_place_is_bounded() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
-    let op = |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else { Phase::StepInPlace }, velocity: [0.0; 3] };
+    let op =
+        |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else { Phase::StepInPlace }, velocity: [0.0; 3] };
     let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None, true);
     assert!(log.len() > 15, "steps: {}", log.len());
     let c0 = log[0].1;
@@ -444,7 +467,8 @@ fn lipm_step_in_place_is_bounded() {
 fn lipm_walk_reaches_commanded_velocity() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
-    let op = |t: f64| OperatorCommand { phase: if t < 0.3 { Phase::Stand } else { Phase::Walk }, velocity: [0.5, 0.0, 0.0] };
+    let op =
+        |t: f64| OperatorCommand { phase: if t < 0.3 { Phase::Stand } else { Phase::Walk }, velocity: [0.5, 0.0, 0.0] };
     let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None, true);
     let (t0, c0) = log[log.len() / 2];
     let (t1, c1) = log[log.len() - 1];
@@ -464,11 +488,19 @@ fn lipm_push_is_recovered_sooner_with_timing_adaptation() {
             p.early_touchdown = false;
             p.adapt_timing = adapt;
         });
-        let op = |t: f64| OperatorCommand { phase: if t < 0.3 { Phase::Stand } else { Phase::StepInPlace }, velocity: [0.0; 3] };
+        let op = |t: f64| OperatorCommand {
+            phase: if t < 0.3 { Phase::Stand } else { Phase::StepInPlace },
+            velocity: [0.0; 3],
+        };
         let (log, min_t) = lipm_run(&mut h, &mut pl, 5.0, op, Some((1.52, Vector3::new(0.5, 0.0, 0.0))), true);
         let c_end = log.last().unwrap().1;
         let c_push = log.iter().find(|(t, _)| *t > 1.5).unwrap().1;
-        eprintln!("adapt={adapt}: min T {min_t:.3}, steps {}, c at push step {:?}, end {:?}", log.len(), c_push.xy(), c_end.xy());
+        eprintln!(
+            "adapt={adapt}: min T {min_t:.3}, steps {}, c at push step {:?}, end {:?}",
+            log.len(),
+            c_push.xy(),
+            c_end.xy()
+        );
         results.push((min_t, pl.gait.nominal([0.0, 0.0], Side::Left).t));
         // recovered: the CoM stops (the last steps do not keep moving forward).
         let (ta, ca) = log[log.len() - 4];
@@ -483,7 +515,8 @@ fn lipm_push_is_recovered_sooner_with_timing_adaptation() {
 fn turning_rotates_heading_and_base_reference() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
-    let op = |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
+    let op =
+        |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
     let (_log, _) = lipm_run(&mut h, &mut pl, 2.2, op, None, true);
     let yaw = yaw_of(&h.frame.plan.base_rotation);
     // the yaw-rate reference ramps at max_yaw_acceleration = 2 rad/s² to 0.5 rad/s
@@ -496,7 +529,8 @@ fn turning_rotates_heading_and_base_reference() {
 fn heading_waits_for_a_base_that_does_not_turn() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
-    let op = |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
+    let op =
+        |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
     let (_log, _) = lipm_run(&mut h, &mut pl, 2.2, op, None, false);
     let yaw = yaw_of(&h.frame.plan.base_rotation);
     // leash = heading_leash + heading_leash_per_yaw_rate·|ψ̇| = 0.2 + 0.4·0.5
@@ -527,7 +561,11 @@ fn leash_compares_angles_modulo_two_pi() {
     assert!(close(leash_heading(3.1, -3.1, 0.2), 3.1, 1e-15));
     // heading π − 0.05 with the base at −π + 0.5 (0.55 rad behind it across ±π): pulled to 0.2 behind the base
     let h = leash_heading(PI - 0.05, -PI + 0.5, 0.2);
-    assert!(close((h - (-PI + 0.5 - 0.2)).rem_euclid(2.0 * PI), 0.0, 1e-12) || close((h - (-PI + 0.5 - 0.2)).rem_euclid(2.0 * PI), 2.0 * PI, 1e-12), "{h}");
+    assert!(
+        close((h - (-PI + 0.5 - 0.2)).rem_euclid(2.0 * PI), 0.0, 1e-12)
+            || close((h - (-PI + 0.5 - 0.2)).rem_euclid(2.0 * PI), 2.0 * PI, 1e-12),
+        "{h}"
+    );
     assert!(leash_heading(f64::NAN, 0.0, 0.2).is_nan());
     assert!(close(leash_heading(0.3, f64::NAN, 0.2), 0.3, 0.0));
 }
@@ -554,7 +592,17 @@ fn bad_numbers_fall_back_and_count() {
     assert_eq!(pl.solution(), before);
     // NaN commands and time do not panic.
     let bad = OperatorCommand { phase: Phase::Walk, velocity: [f64::NAN, f64::INFINITY, f64::NAN] };
-    let ctx = TickContext { tick: 4, time: f64::NAN, dt: f64::NAN, robot: &h.robot, state: &h.state, q: &h.q, v: &h.v, dynamics: &h.dynamics, operator: bad };
+    let ctx = TickContext {
+        tick: 4,
+        time: f64::NAN,
+        dt: f64::NAN,
+        robot: &h.robot,
+        state: &h.state,
+        q: &h.q,
+        v: &h.v,
+        dynamics: &h.dynamics,
+        operator: bad,
+    };
     pl.process(&ctx, &mut h.frame).unwrap();
     let plan = &h.frame.plan;
     assert!(plan.contacts.iter().all(|c| c.target.iter().all(|x| x.is_finite())));
@@ -616,7 +664,11 @@ fn qp_timing_measurement() {
             std::hint::black_box(s);
         }
         times.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        eprintln!("step QP (7 vars, 2 eq, 2 ineq, 5 bounds) {backend:?}: median {:.2} µs, p99 {:.2} µs", times[n / 2], times[n * 99 / 100]);
+        eprintln!(
+            "step QP (7 vars, 2 eq, 2 ineq, 5 bounds) {backend:?}: median {:.2} µs, p99 {:.2} µs",
+            times[n / 2],
+            times[n * 99 / 100]
+        );
     }
 }
 
@@ -668,8 +720,22 @@ enum PushDirection {
 /// The LIPM walking at 1.0 m/s with the walk config's gait bounds (changed by `edit`) for
 /// `seconds`, pushed by `push` (time, CoM velocity change): the log of [`lipm_run`] and the
 /// stance foot at the end.
-fn lipm_walk(adapt_timing: bool, edit: impl Fn(&mut DcmPlannerParams), push: Option<(f64, Vector3<f64>)>, seconds: f64) -> (Vec<(f64, Vector3<f64>)>, Side) {
-    let op = |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else if t < 1.5 { Phase::StepInPlace } else { Phase::Walk }, velocity: [1.0, 0.0, 0.0] };
+fn lipm_walk(
+    adapt_timing: bool,
+    edit: impl Fn(&mut DcmPlannerParams),
+    push: Option<(f64, Vector3<f64>)>,
+    seconds: f64,
+) -> (Vec<(f64, Vector3<f64>)>, Side) {
+    let op = |t: f64| OperatorCommand {
+        phase: if t < 0.5 {
+            Phase::Stand
+        } else if t < 1.5 {
+            Phase::StepInPlace
+        } else {
+            Phase::Walk
+        },
+        velocity: [1.0, 0.0, 0.0],
+    };
     let mut h = Harness::new();
     let mut pl = walk_config_planner(&h.robot, adapt_timing, edit);
     let log = lipm_run(&mut h, &mut pl, seconds, op, push, true).0;
@@ -689,7 +755,13 @@ fn lipm_pushed_step(adapt_timing: bool, edit: impl Fn(&mut DcmPlannerParams) + C
 /// velocity again (±0.3 m/s forward, < 0.2 m/s sideways, over its last four steps). The sideways
 /// direction follows that step's stance foot, which is not always the same foot with and
 /// without timing adaptation.
-fn lipm_largest_push(adapt_timing: bool, step: (f64, Side), direction: PushDirection, after_touchdown: f64, edit: impl Fn(&mut DcmPlannerParams) + Copy) -> f64 {
+fn lipm_largest_push(
+    adapt_timing: bool,
+    step: (f64, Side),
+    direction: PushDirection,
+    after_touchdown: f64,
+    edit: impl Fn(&mut DcmPlannerParams) + Copy,
+) -> f64 {
     let (touchdown, stance) = step;
     let at = touchdown + after_touchdown;
     // Away from the stance foot is towards the swing side: +y on right stance (σ = −1).
@@ -722,7 +794,9 @@ fn lipm_mean_largest_push(direction: PushDirection, edit: impl Fn(&mut DcmPlanne
     for after_touchdown in [0.02, 0.08, 0.14, 0.2] {
         let a = lipm_largest_push(true, adapted_step, direction, after_touchdown, edit);
         let f = lipm_largest_push(false, fixed_step, direction, after_touchdown, edit);
-        eprintln!("{direction:?}, {after_touchdown:.2} s after touchdown: largest recovered Δv {a:.3} m/s adapted, {f:.3} m/s fixed");
+        eprintln!(
+            "{direction:?}, {after_touchdown:.2} s after touchdown: largest recovered Δv {a:.3} m/s adapted, {f:.3} m/s fixed"
+        );
         assert!(f > 0.1, "{direction:?}: fixed timing recovers a push too ({f})");
         (adapted, fixed) = (adapted + a / 4.0, fixed + f / 4.0);
     }
@@ -740,7 +814,9 @@ fn lipm_mean_largest_push(direction: PushDirection, edit: impl Fn(&mut DcmPlanne
 /// four phases, adapted / fixed): 2.51× sagittal, 1.67× towards the stance foot, 1.67× away.
 #[test]
 fn lipm_timing_adaptation_enlarges_the_recoverable_push() {
-    for (direction, least_ratio) in [(PushDirection::Sagittal, 2.3), (PushDirection::TowardsStance, 1.5), (PushDirection::AwayFromStance, 1.5)] {
+    for (direction, least_ratio) in
+        [(PushDirection::Sagittal, 2.3), (PushDirection::TowardsStance, 1.5), (PushDirection::AwayFromStance, 1.5)]
+    {
         let (adapted, fixed) = lipm_mean_largest_push(direction, |_| {});
         assert!(adapted >= least_ratio * fixed, "{direction:?}: adapted {adapted} < {least_ratio} × fixed {fixed}");
     }

@@ -36,7 +36,10 @@ impl PerJoint {
         match self {
             PerJoint::One(x) => Ok(vec![*x; n]),
             PerJoint::Each(v) if v.len() == n => Ok(v.clone()),
-            PerJoint::Each(v) => Err(params.error(&format!("{}.{key}", params.key), format!("expected {n} values (one per joint), got {}", v.len()))),
+            PerJoint::Each(v) => Err(params.error(
+                &format!("{}.{key}", params.key),
+                format!("expected {n} values (one per joint), got {}", v.len()),
+            )),
         }
     }
 }
@@ -90,14 +93,20 @@ impl StagePlugin for JointPd {
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: JointPdParams = params.parse()?;
         let n = robot.model.n_actuated();
-        let gains = |given: &Option<Vec<f64>>, key: &str, default: fn(&stride_core::robot::JointSpec) -> f64| match given {
-            Some(v) => PerJoint::Each(v.clone()).expand(n, key, params),
-            None => Ok(robot.joints.iter().map(default).collect()),
-        };
+        let gains =
+            |given: &Option<Vec<f64>>, key: &str, default: fn(&stride_core::robot::JointSpec) -> f64| match given {
+                Some(v) => PerJoint::Each(v.clone()).expand(n, key, params),
+                None => Ok(robot.joints.iter().map(default).collect()),
+            };
         Ok(JointPd {
             center: robot.standing_q.iter().skip(7).copied().collect(),
             amplitude: p.amplitude.expand(n, "amplitude", params)?,
-            omega: p.frequency_hz.expand(n, "frequency_hz", params)?.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect(),
+            omega: p
+                .frequency_hz
+                .expand(n, "frequency_hz", params)?
+                .iter()
+                .map(|f| 2.0 * std::f64::consts::PI * f)
+                .collect(),
             phase: p.phase.expand(n, "phase", params)?,
             kp: gains(&p.kp, "kp", |j| j.kp)?,
             kd: gains(&p.kd, "kd", |j| j.kd)?,

@@ -63,9 +63,11 @@
 
 use serde::Deserialize;
 use stride_core::config::ConfigError;
-use stride_core::control::{ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, SwingReference, TickContext};
+use stride_core::control::{
+    ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, SwingReference, TickContext,
+};
 use stride_core::nalgebra::{DVector, Vector3};
-use stride_core::qp::{make_solver, QpBackend, QpError, QpInfo, QpProblem, QpSolver};
+use stride_core::qp::{QpBackend, QpError, QpInfo, QpProblem, QpSolver, make_solver};
 use stride_core::robot::Robot;
 
 pub const NXY: usize = 6;
@@ -206,7 +208,11 @@ impl SwingQp {
             for (off, deg) in [(0, NXY), (NXY, NXY), (2 * NXY, NZ)] {
                 for k in 0..deg {
                     for l in 0..deg {
-                        let g = if k >= 3 && l >= 3 { (k * (k - 1) * (k - 2) * l * (l - 1) * (l - 2)) as f64 / (k + l - 5) as f64 } else { 0.0 };
+                        let g = if k >= 3 && l >= 3 {
+                            (k * (k - 1) * (k - 2) * l * (l - 1) * (l - 2)) as f64 / (k + l - 5) as f64
+                        } else {
+                            0.0
+                        };
                         qp.p[(off + k, off + l)] = 2.0 * g;
                     }
                     qp.p[(off + k, off + k)] += 2.0 * EPS_REG;
@@ -265,7 +271,11 @@ impl SwingQp {
         let t_apex = prm.apex_phase * pr.duration;
         let s_apex = (t_apex - pr.elapsed) / d;
         let with_apex = s_apex > 0.05 && s_apex < 0.95;
-        let (qp, solver) = if with_apex { (&mut self.qp_apex, &mut self.solver_apex) } else { (&mut self.qp_tail, &mut self.solver_tail) };
+        let (qp, solver) = if with_apex {
+            (&mut self.qp_apex, &mut self.solver_apex)
+        } else {
+            (&mut self.qp_tail, &mut self.solver_tail)
+        };
         let v_land = Vector3::new(0.0, 0.0, -prm.landing_velocity);
         for axis in 0..3 {
             let r = 6 * axis;
@@ -347,7 +357,12 @@ impl SwingPolynomial {
             ));
         }
         let idle = ContactSwing { swinging: false, last_elapsed: 0.0, z_liftoff: 0.0, poly: None };
-        Ok(SwingPolynomial { qp: SwingQp::new(p), contacts: vec![idle; robot.contacts.len()], qp_failures: 0, resets: 0 })
+        Ok(SwingPolynomial {
+            qp: SwingQp::new(p),
+            contacts: vec![idle; robot.contacts.len()],
+            qp_failures: 0,
+            resets: 0,
+        })
     }
 
     pub fn qp_failures(&self) -> u64 {
@@ -374,7 +389,12 @@ impl Stage for SwingPolynomial {
             if cp.stance {
                 st.swinging = false;
                 st.poly = None;
-                frame.swing[k] = SwingReference { active: false, position: measured, velocity: Vector3::zeros(), acceleration: Vector3::zeros() };
+                frame.swing[k] = SwingReference {
+                    active: false,
+                    position: measured,
+                    velocity: Vector3::zeros(),
+                    acceleration: Vector3::zeros(),
+                };
                 continue;
             }
             // Measured swing-foot velocity J v (linear rows).
@@ -408,7 +428,15 @@ impl Stage for SwingPolynomial {
             }
             let remaining = cp.swing_duration - cp.swing_elapsed;
             if remaining >= self.qp.params.min_horizon.max(2.0 * dt) || st.poly.is_none() {
-                let pr = SwingProblem { p0, v0, a0, target: cp.target, elapsed: cp.swing_elapsed, duration: cp.swing_duration, z_liftoff: st.z_liftoff };
+                let pr = SwingProblem {
+                    p0,
+                    v0,
+                    a0,
+                    target: cp.target,
+                    elapsed: cp.swing_elapsed,
+                    duration: cp.swing_duration,
+                    z_liftoff: st.z_liftoff,
+                };
                 match self.qp.solve(&pr, now) {
                     Ok(poly) => st.poly = Some(poly),
                     Err(_) => self.qp_failures += 1,
@@ -421,11 +449,27 @@ impl Stage for SwingPolynomial {
                 }
                 Some(poly) => {
                     let (p, _, _) = poly.at(poly.end_time());
-                    SwingReference { active: true, position: p, velocity: Vector3::zeros(), acceleration: Vector3::zeros() }
+                    SwingReference {
+                        active: true,
+                        position: p,
+                        velocity: Vector3::zeros(),
+                        acceleration: Vector3::zeros(),
+                    }
                 }
                 None => {
-                    let hold = if finite3(&p0) { p0 } else if finite3(&cp.target) { cp.target } else { Vector3::zeros() };
-                    SwingReference { active: true, position: hold, velocity: Vector3::zeros(), acceleration: Vector3::zeros() }
+                    let hold = if finite3(&p0) {
+                        p0
+                    } else if finite3(&cp.target) {
+                        cp.target
+                    } else {
+                        Vector3::zeros()
+                    };
+                    SwingReference {
+                        active: true,
+                        position: hold,
+                        velocity: Vector3::zeros(),
+                        acceleration: Vector3::zeros(),
+                    }
                 }
             };
         }

@@ -65,7 +65,13 @@ fn clearance_rows_bind_when_the_free_polynomial_dips() {
     // Late in the swing, moving fast downwards and sideways: without the clearance rows the
     // polynomial would undershoot the ground before landing.
     let mut qp = SwingQp::new(SwingParams::default());
-    let pr = SwingProblem { p0: Vector3::new(0.2, -0.1, R + 0.03), v0: Vector3::new(0.5, 0.0, -1.5), a0: Vector3::zeros(), elapsed: 0.2, ..problem() };
+    let pr = SwingProblem {
+        p0: Vector3::new(0.2, -0.1, R + 0.03),
+        v0: Vector3::new(0.5, 0.0, -1.5),
+        a0: Vector3::zeros(),
+        elapsed: 0.2,
+        ..problem()
+    };
     let poly = qp.solve(&pr, 0.0).unwrap();
     check_boundaries(&poly, &pr, 0.0, 1e-6);
     assert!(!qp.last_had_apex);
@@ -104,22 +110,43 @@ impl Harness {
         Harness { robot, dynamics, state: State::default(), q, v, frame }
     }
     fn tick(&mut self, st: &mut SwingPolynomial, time: f64, dt: f64) -> Result<(), StageError> {
-        let ctx = TickContext { tick: 0, time, dt, robot: &self.robot, state: &self.state, q: &self.q, v: &self.v, dynamics: &self.dynamics, operator: OperatorCommand::default() };
+        let ctx = TickContext {
+            tick: 0,
+            time,
+            dt,
+            robot: &self.robot,
+            state: &self.state,
+            q: &self.q,
+            v: &self.v,
+            dynamics: &self.dynamics,
+            operator: OperatorCommand::default(),
+        };
         st.process(&ctx, &mut self.frame)
     }
 }
 
 /// Drive the stage over a swing of the right foot (index 1) with dt = 1 ms; the measured foot
 /// follows the reference. Returns the outputs.
-fn run(st: &mut SwingPolynomial, h: &mut Harness, duration: impl Fn(f64) -> f64, target: impl Fn(f64) -> Vector3<f64>) -> Vec<SwingReference> {
+fn run(
+    st: &mut SwingPolynomial,
+    h: &mut Harness,
+    duration: impl Fn(f64) -> f64,
+    target: impl Fn(f64) -> Vector3<f64>,
+) -> Vec<SwingReference> {
     let dt = 0.001;
     let start = h.dynamics.contact_points[1].position;
     let mut out = Vec::new();
     let mut t = 0.0;
     h.dynamics.contact_points[1].position = Vector3::new(start.x, start.y, R);
     while t < duration(t) - 1e-9 {
-        h.frame.plan.contacts[0] = ContactPlan { stance: true, target: h.dynamics.contact_points[0].position, swing_elapsed: 0.0, swing_duration: 0.0 };
-        h.frame.plan.contacts[1] = ContactPlan { stance: false, target: target(t), swing_elapsed: t, swing_duration: duration(t) };
+        h.frame.plan.contacts[0] = ContactPlan {
+            stance: true,
+            target: h.dynamics.contact_points[0].position,
+            swing_elapsed: 0.0,
+            swing_duration: 0.0,
+        };
+        h.frame.plan.contacts[1] =
+            ContactPlan { stance: false, target: target(t), swing_elapsed: t, swing_duration: duration(t) };
         h.tick(st, 10.0 + t, dt).unwrap();
         let r = h.frame.swing[1];
         assert!(r.active && !h.frame.swing[0].active);
@@ -184,7 +211,8 @@ fn replanning_with_moving_target_and_shortened_duration_stays_continuous() {
     let mut h = Harness::new();
     let mut st = SwingPolynomial::from_params(SwingParams::default(), &h.robot).unwrap();
     // the planner adapts: landing point moves 10 cm forward and the step shortens from 0.3 to 0.24 s mid-swing
-    let target = |t: f64| if t < 0.1 { Vector3::new(0.1, -0.12, R) } else { Vector3::new(0.2 + 0.2 * (t - 0.1), -0.15, R) };
+    let target =
+        |t: f64| if t < 0.1 { Vector3::new(0.1, -0.12, R) } else { Vector3::new(0.2 + 0.2 * (t - 0.1), -0.15, R) };
     let duration = |t: f64| if t < 0.1 { 0.3 } else { 0.24 };
     let out = run(&mut st, &mut h, duration, target);
     assert_continuous(&out, 0.001, None);
@@ -212,7 +240,12 @@ fn qp_failure_keeps_previous_polynomial() {
     h.tick(&mut st, 0.0, 0.001).unwrap();
     let first = h.frame.swing[1];
     // a NaN target: the QP is not solved, the previous polynomial continues
-    h.frame.plan.contacts[1] = ContactPlan { stance: false, target: Vector3::new(f64::NAN, 0.0, 0.0), swing_elapsed: 0.001, swing_duration: 0.3 };
+    h.frame.plan.contacts[1] = ContactPlan {
+        stance: false,
+        target: Vector3::new(f64::NAN, 0.0, 0.0),
+        swing_elapsed: 0.001,
+        swing_duration: 0.3,
+    };
     h.tick(&mut st, 0.001, 0.001).unwrap();
     assert_eq!(st.qp_failures(), 1);
     let r = h.frame.swing[1];
@@ -261,6 +294,10 @@ fn qp_timing_measurement() {
             std::hint::black_box(p);
         }
         times.sort_by(|a, b| a.partial_cmp(b).unwrap());
-        eprintln!("swing QP (22 vars, 20 eq, 16 ineq) {backend:?}: median {:.1} µs, p99 {:.1} µs", times[n / 2], times[n * 99 / 100]);
+        eprintln!(
+            "swing QP (22 vars, 20 eq, 16 ineq) {backend:?}: median {:.1} µs, p99 {:.1} µs",
+            times[n / 2],
+            times[n * 99 / 100]
+        );
     }
 }

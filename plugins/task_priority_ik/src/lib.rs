@@ -35,7 +35,9 @@ use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
 use stride_core::algorithms::integrate;
 use stride_core::config::ConfigError;
-use stride_core::control::{ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, Task, TaskOutput, TickContext};
+use stride_core::control::{
+    ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, Task, TaskOutput, TickContext,
+};
 use stride_core::robot::Robot;
 use wbc_tasks::linalg::{all_finite, gemm_into, sym_pinv};
 
@@ -218,7 +220,8 @@ impl StagePlugin for TaskPriorityIk {
             return Err(params.error(&format!("{}.damping", params.key), "damping must be finite and ≥ 0"));
         }
         if !(p.singular_threshold > 0.0 && p.singular_threshold.is_finite()) {
-            return Err(params.error(&format!("{}.singular_threshold", params.key), "singular_threshold must be finite and > 0"));
+            return Err(params
+                .error(&format!("{}.singular_threshold", params.key), "singular_threshold must be finite and > 0"));
         }
         // The stack comes from the config's `[[stages.tasks]]`, built by the
         // framework from whichever plug-ins export the task kinds; without

@@ -33,10 +33,7 @@ fn default_stack_builds_and_holds_still_at_the_plan() {
 #[test]
 fn bad_params_are_located_errors() {
     let fx = Fixture::point_foot();
-    for bad in [
-        "damping = -1.0",
-        "dampin = 1.0",
-    ] {
+    for bad in ["damping = -1.0", "dampin = 1.0"] {
         let r = with_params(bad, &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot));
         assert!(r.is_err(), "{bad} accepted");
     }
@@ -133,7 +130,8 @@ fn accelerations_satisfy_the_top_task() {
         assert!(rv.norm() < 1e-8);
         for k in 0..2 {
             if frame.plan.contacts[k].stance {
-                let foot = fx.dynamics.contact_jacobians[k].fixed_rows::<3>(0) * &frame.joints.a + fx.dynamics.contact_drifts[k].linear;
+                let foot = fx.dynamics.contact_jacobians[k].fixed_rows::<3>(0) * &frame.joints.a
+                    + fx.dynamics.contact_drifts[k].linear;
                 assert!(foot.norm() < 1e-8);
             }
         }

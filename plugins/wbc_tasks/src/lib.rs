@@ -34,13 +34,8 @@ use stride_core::control::{Params, Task, TaskPlugin};
 use stride_core::robot::Robot;
 
 /// The task kinds of this crate, as configs name them.
-pub const TASK_KINDS: &[&str] = &[
-    ContactTask::NAME,
-    FramePositionTask::NAME,
-    BodyOrientationTask::NAME,
-    ComTask::NAME,
-    JointPostureTask::NAME,
-];
+pub const TASK_KINDS: &[&str] =
+    &[ContactTask::NAME, FramePositionTask::NAME, BodyOrientationTask::NAME, ComTask::NAME, JointPostureTask::NAME];
 
 /// Builds a task of this crate by kind; `None` if the kind is not one of [`TASK_KINDS`].
 pub fn create_task(kind: &str, params: &Params, robot: &Robot) -> Option<Result<Box<dyn Task>, ConfigError>> {

@@ -111,7 +111,14 @@ pub fn jacobi_eigen(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, n: usize) -> boo
 /// (a singular value of J above `threshold`), else 0. `a` is destroyed, `v`
 /// is scratch, `out` receives `A⁺`. Returns the rank kept, or `None` if the
 /// decomposition failed.
-pub fn sym_pinv(a: &mut DMatrix<f64>, v: &mut DMatrix<f64>, out: &mut DMatrix<f64>, n: usize, threshold: f64, damping: f64) -> Option<usize> {
+pub fn sym_pinv(
+    a: &mut DMatrix<f64>,
+    v: &mut DMatrix<f64>,
+    out: &mut DMatrix<f64>,
+    n: usize,
+    threshold: f64,
+    damping: f64,
+) -> Option<usize> {
     if !jacobi_eigen(a, v, n) {
         return None;
     }

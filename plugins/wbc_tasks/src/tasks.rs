@@ -2,7 +2,9 @@
 
 use nalgebra::{DVector, Matrix3, Matrix6xX, Vector3};
 use serde::Deserialize;
-use stride_core::algorithms::{ReferenceFrame, frame_classical_acceleration, frame_jacobian, point_classical_acceleration};
+use stride_core::algorithms::{
+    ReferenceFrame, frame_classical_acceleration, frame_jacobian, point_classical_acceleration,
+};
 use stride_core::config::ConfigError;
 use stride_core::control::{ControlFrame, Params, StageError, Task, TaskOutput, TaskPlugin, TickContext};
 use stride_core::model::JointKind;
@@ -31,7 +33,10 @@ fn add_feedback(out: &mut TaskOutput, v: &DVector<f64>, kp: f64, kd: f64) {
 fn contact_index(robot: &Robot, params: &Params, key: &str, name: &str) -> Result<usize, ConfigError> {
     robot.contacts.iter().position(|c| c.name == name).ok_or_else(|| {
         let names: Vec<&str> = robot.contacts.iter().map(|c| c.name.as_str()).collect();
-        params.error(&format!("{}.{key}", params.key), format!("unknown contact '{name}' (robot '{}' has {names:?})", robot.name))
+        params.error(
+            &format!("{}.{key}", params.key),
+            format!("unknown contact '{name}' (robot '{}' has {names:?})", robot.name),
+        )
     })
 }
 
@@ -91,7 +96,9 @@ impl TaskPlugin for ContactTask {
         check_gains(params, p.kp, p.kd)?;
         let contacts = match &p.contacts {
             None => (0..robot.contacts.len()).collect(),
-            Some(names) => names.iter().map(|n| contact_index(robot, params, "contacts", n)).collect::<Result<Vec<_>, _>>()?,
+            Some(names) => {
+                names.iter().map(|n| contact_index(robot, params, "contacts", n)).collect::<Result<Vec<_>, _>>()?
+            }
         };
         if contacts.is_empty() {
             return Err(params.error(&format!("{}.contacts", params.key), "no contacts selected"));
@@ -117,7 +124,9 @@ impl Task for ContactTask {
                 out.acceleration[r0 + r] = 0.0;
             }
             if stance {
-                out.jacobian.view_mut((r0, 0), (3, out.jacobian.ncols())).copy_from(&dy.contact_jacobians[k].fixed_rows::<3>(0));
+                out.jacobian
+                    .view_mut((r0, 0), (3, out.jacobian.ncols()))
+                    .copy_from(&dy.contact_jacobians[k].fixed_rows::<3>(0));
                 out.drift.fixed_rows_mut::<3>(r0).copy_from(&dy.contact_drifts[k].linear);
                 let e = match self.hold {
                     Hold::Current => Vector3::zeros(),
@@ -180,12 +189,18 @@ impl TaskPlugin for FramePositionTask {
         let source = match (&p.contact, &p.frame) {
             (Some(c), None) => {
                 if p.target.is_some() {
-                    return Err(params.error(&format!("{}.target", params.key), "a contact's target comes from the swing stage; `target` is for `frame`"));
+                    return Err(params.error(
+                        &format!("{}.target", params.key),
+                        "a contact's target comes from the swing stage; `target` is for `frame`",
+                    ));
                 }
                 FrameSource::Swing(contact_index(robot, params, "contact", c)?)
             }
             (None, Some(f)) => {
-                let frame = robot.model.frame_id(f).ok_or_else(|| params.error(&format!("{}.frame", params.key), format!("unknown frame '{f}'")))?;
+                let frame = robot
+                    .model
+                    .frame_id(f)
+                    .ok_or_else(|| params.error(&format!("{}.frame", params.key), format!("unknown frame '{f}'")))?;
                 FrameSource::Frame { frame, target: p.target.map(Vector3::from), jac: Matrix6xX::zeros(robot.model.nv) }
             }
             _ => return Err(params.error(params.key, "give exactly one of `contact` or `frame`")),
@@ -225,7 +240,9 @@ impl Task for FramePositionTask {
                 let t = *target.get_or_insert(pos);
                 frame_jacobian(model, &dy.data, *f, ReferenceFrame::LocalWorldAligned, jac);
                 out.jacobian.copy_from(&jac.fixed_rows::<3>(0));
-                out.drift.copy_from(&frame_classical_acceleration(model, &dy.data, *f, ReferenceFrame::LocalWorldAligned).linear);
+                out.drift.copy_from(
+                    &frame_classical_acceleration(model, &dy.data, *f, ReferenceFrame::LocalWorldAligned).linear,
+                );
                 out.error.copy_from(&(t - pos));
                 out.velocity.fill(0.0);
                 out.acceleration.fill(0.0);
@@ -277,7 +294,9 @@ impl Task for BodyOrientationTask {
         let dy = ctx.dynamics;
         let model = &ctx.robot.model;
         out.jacobian.copy_from(&dy.base_jacobian.fixed_rows::<3>(3));
-        out.drift.copy_from(&frame_classical_acceleration(model, &dy.data, self.base_frame, ReferenceFrame::LocalWorldAligned).angular);
+        out.drift.copy_from(
+            &frame_classical_acceleration(model, &dy.data, self.base_frame, ReferenceFrame::LocalWorldAligned).angular,
+        );
         let fr = &model.frames[self.base_frame];
         let r = dy.data.o_m_i[fr.parent_joint].rotation * fr.placement.rotation;
         out.error.copy_from(&log3(&(frame.plan.base_rotation * r.transpose())));
@@ -386,12 +405,19 @@ impl TaskPlugin for JointPostureTask {
         if let Some(t) = &p.target
             && (t.len() != names.len() || !t.iter().all(|x| x.is_finite()))
         {
-            return Err(params.error(&format!("{}.target", params.key), format!("needs {} finite values (one per joint)", names.len())));
+            return Err(params.error(
+                &format!("{}.target", params.key),
+                format!("needs {} finite values (one per joint)", names.len()),
+            ));
         }
         let mut rows = Vec::with_capacity(names.len());
         for (i, n) in names.iter().enumerate() {
-            let id = model.joint_id(n).filter(|&id| !matches!(model.joints[id].kind, JointKind::FreeFlyer | JointKind::Universe));
-            let id = id.ok_or_else(|| params.error(&format!("{}.joints[{i}]", params.key), format!("'{n}' is not a 1-DoF joint of the model")))?;
+            let id = model
+                .joint_id(n)
+                .filter(|&id| !matches!(model.joints[id].kind, JointKind::FreeFlyer | JointKind::Universe));
+            let id = id.ok_or_else(|| {
+                params.error(&format!("{}.joints[{i}]", params.key), format!("'{n}' is not a 1-DoF joint of the model"))
+            })?;
             let j = &model.joints[id];
             let target = p.target.as_ref().map_or(robot.standing_q[j.idx_q], |t| t[i]);
             rows.push((j.idx_q, j.idx_v, target));
@@ -434,7 +460,13 @@ mod tests {
         let mut fx = Fixture::point_foot();
         fx.randomize(11, 0.1, 1.0);
         let frame = fx.frame();
-        let kinds = ["kind = 'contact'", "kind = 'body_orientation'", "kind = 'com'", "kind = 'joint_posture'", "kind = 'frame_position'\nframe = 'left_foot'"];
+        let kinds = [
+            "kind = 'contact'",
+            "kind = 'body_orientation'",
+            "kind = 'com'",
+            "kind = 'joint_posture'",
+            "kind = 'frame_position'\nframe = 'left_foot'",
+        ];
         let (q0, v0) = (fx.q.clone(), fx.v.clone());
         let dt = 1e-6;
         let mut q1 = q0.clone();
@@ -456,7 +488,12 @@ mod tests {
                 // d(error)/dt = −J v (targets fixed; orientation error to first order).
                 let de = (&b.error - &a.error) / dt;
                 let jv = &a.jacobian * &v0;
-                assert!((de + &jv).norm() < 1e-3 * (1.0 + jv.norm()), "{kind}: ė {} vs −Jv {}", (&b.error - &a.error) / dt, jv);
+                assert!(
+                    (de + &jv).norm() < 1e-3 * (1.0 + jv.norm()),
+                    "{kind}: ė {} vs −Jv {}",
+                    (&b.error - &a.error) / dt,
+                    jv
+                );
             }
         }
     }

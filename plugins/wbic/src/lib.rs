@@ -188,13 +188,18 @@ impl StagePlugin for Wbic {
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: WbicParams = params.parse()?;
         let key = |k: &str| format!("{}.{k}", params.key);
-        for (name, v) in [("accel_kp", p.accel_kp), ("accel_kd", p.accel_kd), ("joint_kp", p.joint_kp), ("joint_kd", p.joint_kd)] {
+        for (name, v) in
+            [("accel_kp", p.accel_kp), ("accel_kd", p.accel_kd), ("joint_kp", p.joint_kp), ("joint_kd", p.joint_kd)]
+        {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(params.error(&key(name), "must be finite and ≥ 0"));
             }
         }
         if !(0..6).all(|i| p.accel_weight.axis(i) > 0.0 && p.accel_weight.axis(i).is_finite()) {
-            return Err(params.error(&key("accel_weight"), "must be finite and > 0 (one number, or six: base linear x, y, z, angular x, y, z)"));
+            return Err(params.error(
+                &key("accel_weight"),
+                "must be finite and > 0 (one number, or six: base linear x, y, z, angular x, y, z)",
+            ));
         }
         for (name, v) in [("force_weight", p.force_weight), ("mu", p.mu)] {
             if !(v > 0.0 && v.is_finite()) {
@@ -485,7 +490,11 @@ impl Stage for Wbic {
             self.qdd[i] += self.x[i];
         }
         for k in 0..nc {
-            self.f[k] = if self.stance[k] { self.f_qp[k] + self.x.fixed_rows::<3>(self.nrel + 3 * k) } else { Vector3::zeros() };
+            self.f[k] = if self.stance[k] {
+                self.f_qp[k] + self.x.fixed_rows::<3>(self.nrel + 3 * k)
+            } else {
+                Vector3::zeros()
+            };
         }
         self.inverse_dynamics(ctx);
         if !all_finite(self.tau_full.as_slice()) {
@@ -527,7 +536,11 @@ impl Stage for Wbic {
     }
 
     fn counters(&self) -> Vec<(&'static str, f64)> {
-        vec![("qp_failures", self.qp_failures as f64), ("torque_clamps", self.torque_clamps as f64), ("fallbacks", self.fallbacks as f64)]
+        vec![
+            ("qp_failures", self.qp_failures as f64),
+            ("torque_clamps", self.torque_clamps as f64),
+            ("fallbacks", self.fallbacks as f64),
+        ]
     }
 }
 

@@ -23,7 +23,8 @@ fn random_frame(fx: &Fixture, rng: &mut SplitMix64, single: bool, scale: f64) ->
     }
     for k in 0..2 {
         frame.forces[k].active = frame.plan.contacts[k].stance;
-        frame.forces[k].force = Vector3::new(rng.uniform(-60.0, 60.0), rng.uniform(-60.0, 60.0), rng.uniform(-20.0, 150.0));
+        frame.forces[k].force =
+            Vector3::new(rng.uniform(-60.0, 60.0), rng.uniform(-60.0, 60.0), rng.uniform(-20.0, 150.0));
     }
     frame
 }
@@ -72,7 +73,10 @@ fn friction_respected() {
     let mut fx = Fixture::point_foot();
     let mut rng = SplitMix64::new(8);
     for backend in ["active_set", "clarabel"] {
-        let mut w = make(&format!("mu = 0.5\nedges = 4\nmin_normal_force = 3.0\nmax_normal_force = 300.0\nbackend = '{backend}'"), &fx);
+        let mut w = make(
+            &format!("mu = 0.5\nedges = 4\nmin_normal_force = 3.0\nmax_normal_force = 300.0\nbackend = '{backend}'"),
+            &fx,
+        );
         for trial in 0..100 {
             fx.randomize(trial, 0.1, 0.3);
             let mut frame = random_frame(&fx, &mut rng, trial % 2 == 0, 1.0);
@@ -140,7 +144,10 @@ fn infeasible_or_bad_targets_fall_back_without_nan() {
     w.process(&fx.ctx(), &mut frame).unwrap();
     assert!(frame.command.tau_ff.iter().all(|t| t.is_finite()));
     // min > max normal force is rejected at creation.
-    assert!(with_params("min_normal_force = 10.0\nmax_normal_force = 1.0", &fx.robot, |p| Wbic::create(p, &fx.robot)).is_err());
+    assert!(
+        with_params("min_normal_force = 10.0\nmax_normal_force = 1.0", &fx.robot, |p| Wbic::create(p, &fx.robot))
+            .is_err()
+    );
     assert!(with_params("kp = 1.0", &fx.robot, |p| Wbic::create(p, &fx.robot)).is_err());
 }
 
@@ -168,7 +175,8 @@ fn pipeline_standing_point_foot() {
 fn runs_on_the_wheel_legged_humanoid() {
     let mut fx = Fixture::new("wheel_legged_humanoid");
     fx.randomize(3, 0.03, 0.1);
-    let mut bal = with_params("cone_frame = 'contact'", &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
+    let mut bal =
+        with_params("cone_frame = 'contact'", &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
     let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
     let mut w = make("cone_frame = 'contact'", &fx);
     let mut frame = fx.frame();
@@ -195,7 +203,11 @@ fn timing_point_foot() {
                 w.process(&fx.ctx(), &mut frame).unwrap();
                 t.push(s.elapsed().as_secs_f64() * 1e6);
             }
-            println!("wbic {backend} point_foot {}: median {:.1} µs", if single { "single" } else { "double" }, median_us(&mut t));
+            println!(
+                "wbic {backend} point_foot {}: median {:.1} µs",
+                if single { "single" } else { "double" },
+                median_us(&mut t)
+            );
         }
     }
 }
@@ -224,7 +236,9 @@ fn full_relaxation_keeps_contacts_consistent() {
         for k in 0..2 {
             if w.stance()[k] {
                 r -= fx.dynamics.contact_jacobians[k].fixed_rows::<3>(0).transpose() * w.forces()[k];
-                let acc = |q: &DVector<f64>| fx.dynamics.contact_jacobians[k].fixed_rows::<3>(0) * q + fx.dynamics.contact_drifts[k].linear;
+                let acc = |q: &DVector<f64>| {
+                    fx.dynamics.contact_jacobians[k].fixed_rows::<3>(0) * q + fx.dynamics.contact_drifts[k].linear
+                };
                 worst = worst.max(acc(w.qdd()).norm());
                 worst_fb = worst_fb.max(acc(wb.qdd()).norm());
                 assert!(in_pyramid(0.6, 6, &w.forces()[k], 1e-6), "force {} outside the cone", w.forces()[k]);

@@ -74,7 +74,11 @@ fn pipeline_process_does_not_allocate() {
 fn cdylibs_load_through_the_plugin_loader() {
     use stride_core::plugin::PluginRegistry;
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/release");
-    assert!(dir.join("libwbic.so").exists(), "cdylibs not built in {} (cargo build --release --workspace)", dir.display());
+    assert!(
+        dir.join("libwbic.so").exists(),
+        "cdylibs not built in {} (cargo build --release --workspace)",
+        dir.display()
+    );
     let loader = stride_core::plugin::PluginLoader::discover(&[dir]);
     for stage in ["task_priority_ik", "centroidal_balance", "wbic"] {
         loader.stage(stage).unwrap_or_else(|e| panic!("{stage}: {e}"));
