@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every test stride has, from a fresh clone: installs the pinned Python
-# packages into .venv, builds, and runs the Python oracle and bridge tests and
-# the Rust workspace tests (unit, oracle, end-to-end).
+# packages into .venv, checks formatting and lints, builds, and runs the Python
+# oracle and bridge tests and the Rust workspace tests (unit, oracle, end-to-end).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH="$PWD/.venv/bin:$PATH"
@@ -9,11 +9,24 @@ export PATH="$PWD/.venv/bin:$PATH"
 echo "== python environment"
 scripts/setup-python.sh
 
+echo "== format and lints"
+cargo fmt --all --check
+for crate in examples/third_party_plugin tests/data/mismatched_plugin; do
+    (cd "$crate" && cargo fmt --check)
+done
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
 echo "== build"
 cargo build --workspace --locked --release
 
 echo "== python tests (pinocchio/MuJoCo oracles, bridge)"
 python -m pytest -q tests/oracles $( [ -d bridges/mujoco/tests ] && echo bridges/mujoco/tests )
+
+# The oracles again on OpenBLAS's most generic kernel: numbers a test compares
+# as text (not to a tolerance) differ between kernels in the last digits, as
+# they differ between CPUs, and this pass shows it on any machine (issue 13).
+echo "== python oracle tests on another BLAS kernel (OPENBLAS_CORETYPE=Prescott)"
+OPENBLAS_CORETYPE=Prescott python -m pytest -q tests/oracles
 
 echo "== rust tests"
 cargo test --workspace --locked --release

@@ -21,6 +21,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 
 import gen_fixtures  # noqa: E402
+import xml_compare  # noqa: E402
 from convention import Convention, full_mass_matrix, quat_xyzw_to_matrix  # noqa: E402
 
 ROBOTS = gen_fixtures.ROBOTS
@@ -508,4 +509,8 @@ def test_scene_is_generated_from_urdf(name, tmp_path):
     out = tmp_path / "scene.xml"
     convert(r.urdf, str(out), base_pos=(0.0, 0.0, r.cfg["standing"]["base_height"]),
             key_joints=r.cfg["standing"]["joints"])
-    assert out.read_text() == open(r.scene).read(), "run .venv/bin/python robots/make_robots.py"
+    # Structure exactly, numbers to 1e-12 relative: the generator's last digits depend on the
+    # CPU's BLAS kernels (see xml_compare.py for the tolerance's reasons).
+    diff = xml_compare.differences(out.read_text(), open(r.scene).read())
+    assert diff == [], "scene.xml is not what the generator makes (run .venv/bin/python robots/make_robots.py):\n" + \
+        "\n".join(diff[:20])
