@@ -141,6 +141,8 @@ fn the_corpus_covers_every_kind_of_mistake() {
         "unknown_robot",
         "bad_vector_length",
         "unknown_task_kind",
+        "duplicate_task_name",
+        "duplicate_stage_name",
         "task_without_kind",
         "toml_syntax_error",
         "bad_set_value",

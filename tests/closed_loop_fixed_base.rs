@@ -34,19 +34,23 @@ const BOUND_RAD: f64 = 5e-3;
 fn joints_track_sinusoids_and_lockstep_runs_are_identical() {
     let (a, b) = (run_dir("fixed_base_a"), run_dir("fixed_base_b"));
     for dir in [&a, &b] {
-        let out = stride_run(CONFIG, dir, "fixed", &["--duration", "3"]);
+        // The stage is named: its name labels its telemetry column and summary entry.
+        let out = stride_run(CONFIG, dir, "fixed", &["--duration", "3", "--set", "stages[0].name=\"legs\""]);
         assert!(out.status.success(), "stride run failed: {}", String::from_utf8_lossy(&out.stderr));
     }
     let s = summary(&a);
     assert_eq!(s["faults"].as_array().unwrap().len(), 0, "{s}");
-    assert_eq!(s["safe_mode_entries"], 0);
+    assert_eq!(s["safe_mode"], false);
     assert!(s["ticks"].as_u64().unwrap() >= 2999, "{}", s["ticks"]);
     for key in ["p50", "p99", "max"] {
         assert!(s["tick_us"][key].as_f64().unwrap() > 0.0);
     }
 
+    assert_eq!((s["stages"][1]["name"].as_str(), s["stages"][1]["plugin"].as_str()), (Some("legs"), Some("joint_pd")));
+
     let (header, rows) = read_csv(&a.join("telemetry.csv"));
     let col = |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    assert!(header.iter().any(|h| h == "legs_us") && !header.iter().any(|h| h == "joint_controller_us"), "{header:?}");
     let q0 = standing();
     let mut worst = [0.0f64; 6];
     for r in rows.iter().filter(|r| r[col("t")] >= 1.0) {
@@ -120,7 +124,7 @@ fn bridge_killed_mid_run_stops_the_controller_with_status_1() {
     let s = summary(&dir);
     let fault = &s["faults"][0];
     assert_eq!(fault["source"], "watchdog", "{s}");
-    assert_eq!(s["safe_mode_entries"], 1);
+    assert_eq!(s["safe_mode"], true);
     let (header, rows) = read_csv(&dir.join("telemetry.csv"));
     assert!(rows.iter().all(|r| r.len() == header.len()), "truncated log line");
     let last_t = rows.last().unwrap()[0];

@@ -3,10 +3,12 @@
 //! from `configs/point_foot_walk.toml` with the plug-ins linked statically so
 //! that a counting global allocator sees every allocation they make.
 
+mod common;
+
+use common::static_registry;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use stride_core::config::load_run_config;
-use stride_core::plugin::{StageEntry, StaticRegistry, TaskEntry};
 use stride_core::scheduler::{Scenario, build_controller_with};
 use stride_core::wire::State;
 
@@ -35,32 +37,12 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn registry() -> StaticRegistry {
-    StaticRegistry {
-        stages: vec![
-            StageEntry::of::<dcm_planner::DcmPlanner>(),
-            StageEntry::of::<swing_trajectory::SwingPolynomial>(),
-            StageEntry::of::<centroidal_balance::CentroidalBalance>(),
-            StageEntry::of::<task_priority_ik::TaskPriorityIk>(),
-            StageEntry::of::<wbic::Wbic>(),
-            StageEntry::of::<joint_pd::JointPd>(),
-        ],
-        tasks: vec![
-            TaskEntry::of::<wbc_tasks::ContactTask>(),
-            TaskEntry::of::<wbc_tasks::FramePositionTask>(),
-            TaskEntry::of::<wbc_tasks::BodyOrientationTask>(),
-            TaskEntry::of::<wbc_tasks::ComTask>(),
-            TaskEntry::of::<wbc_tasks::JointPostureTask>(),
-        ],
-    }
-}
-
 #[test]
 fn walking_tick_allocates_nothing() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     std::env::set_current_dir(root).unwrap();
     let loaded = load_run_config(std::path::Path::new("configs/point_foot_walk.toml"), &[]).unwrap();
-    let mut controller = build_controller_with(&loaded, &registry()).unwrap();
+    let mut controller = build_controller_with(&loaded, &static_registry()).unwrap();
     controller.start().unwrap();
     let scenario = Scenario::new(loaded.config.scenario.clone());
     let robot = controller.robot.clone();

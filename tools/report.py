@@ -455,7 +455,7 @@ def write_index(run: Run, outdir: str, made: list[tuple[str, str]], skipped: lis
         L.append("- did not fall")
     for f in s.get("faults", []) or []:
         L.append(f"  - fault `{f.get('source')}` at {fmt(f.get('time_s'), ' s', 3)}: {f.get('message')}")
-    L.append(f"- safe-mode entries {s.get('safe_mode_entries', '—')}, clamped torques {s.get('clamped_torques', '—')}")
+    L.append(f"- safe mode {'yes' if s.get('safe_mode') else 'no'}, clamped torques {s.get('clamped_torques', '—')}")
     qp = {k: v for k, v in (s.get("qp_failures") or {}).items() if v}
     L.append(f"- QP failures: {', '.join(f'{k} {v:g}' for k, v in qp.items()) if qp else 'none'}")
     if s.get("phases"):

@@ -5,8 +5,10 @@
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
-use stride_core::control::{ControlFrame, OperatorCommand, Stage, StageError, StageKind, TickContext};
-use stride_core::plugin::GuardedStage;
+use stride_core::control::{
+    ControlFrame, OperatorCommand, Stage, StageError, StageKind, Task, TaskOutput, TickContext,
+};
+use stride_core::plugin::{GuardedStage, GuardedTask, TaskFaults};
 use stride_core::robot::Robot;
 use stride_core::scheduler::timing::LatencyHistogram;
 use stride_core::scheduler::{Controller, StageSlot};
@@ -38,6 +40,7 @@ fn slot(name: &str, divider: u64, probe: Probe) -> StageSlot {
     StageSlot {
         name: name.into(),
         plugin: name.into(),
+        tasks: Vec::new(),
         kind: StageKind::JointController,
         divider,
         stage: GuardedStage::new(name, Box::new(probe)),
@@ -94,7 +97,7 @@ fn a_panicking_plugin_means_safe_mode_with_its_name_recorded() {
         c.update(&state, OperatorCommand::default());
     }
     assert!(c.safe_mode);
-    assert_eq!(c.safe_mode_entries, 1);
+    assert!(c.safe_mode);
     assert_eq!(c.faults.len(), 1);
     let f = &c.faults[0];
     assert_eq!((f.source.as_str(), f.tick), ("exploder", 10));
@@ -129,4 +132,116 @@ fn non_finite_commands_and_states_never_reach_a_motor() {
     bad.v[3] = f64::INFINITY;
     assert_eq!(c.update(&bad, OperatorCommand::default()).mode, CommandMode::Damping);
     assert_eq!(c.faults[0].source, "state");
+}
+
+/// A task that panics in `dim` or in `active` (from `panic_from` on).
+struct Fragile {
+    panic_in_dim: bool,
+    panic_from: u64,
+}
+
+impl Task for Fragile {
+    fn dim(&self) -> usize {
+        assert!(!self.panic_in_dim, "no rows today");
+        3
+    }
+    fn active(&self, ctx: &TickContext, _frame: &ControlFrame) -> bool {
+        assert!(ctx.tick < self.panic_from, "cannot tell at tick {}", ctx.tick);
+        true
+    }
+    fn update(&mut self, _: &TickContext, _: &ControlFrame, _: &mut TaskOutput) -> Result<(), StageError> {
+        Ok(())
+    }
+}
+
+/// A stage holding a task stack, asking each task its rows and whether it is active, as WBC stages do.
+struct Holder {
+    tasks: Vec<Box<dyn Task>>,
+    rows: usize,
+}
+
+impl Stage for Holder {
+    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+        self.rows = self.tasks.iter().filter(|t| t.active(ctx, frame)).map(|t| t.dim()).sum();
+        Ok(())
+    }
+}
+
+fn holder_controller(task: Fragile) -> Controller {
+    let robot = robot();
+    let faults = TaskFaults::default();
+    let guarded = GuardedTask::new("task 'fragile' (test) of stage 'holder'", Box::new(task), faults.clone());
+    let stage = Holder { tasks: vec![Box::new(guarded)], rows: 0 };
+    let slot = StageSlot {
+        name: "holder".into(),
+        plugin: "holder".into(),
+        tasks: vec!["fragile".into()],
+        kind: StageKind::KinematicWbc,
+        divider: 1,
+        stage: GuardedStage::new("stage 'holder'", Box::new(stage)).with_task_faults(faults),
+        timing: LatencyHistogram::new(),
+    };
+    Controller::new(robot, vec![slot], 1000.0)
+}
+
+#[test]
+fn a_task_panicking_in_active_or_dim_is_a_fault_of_its_stage() {
+    for (task, at, what) in [
+        (Fragile { panic_in_dim: false, panic_from: 5 }, 5, "panicked in active: cannot tell at tick 5"),
+        (Fragile { panic_in_dim: true, panic_from: u64::MAX }, 0, "panicked in dim: no rows today"),
+    ] {
+        let mut c = holder_controller(task);
+        let mut state = standing_state(&c.robot);
+        for k in 0..10 {
+            state.tick = k;
+            state.stamp = k as f64 * 1e-3;
+            c.update(&state, OperatorCommand::default());
+        }
+        assert!(c.safe_mode, "{what}");
+        assert_eq!(c.faults.len(), 1, "{:?}", c.faults);
+        let f = &c.faults[0];
+        assert_eq!((f.source.as_str(), f.tick), ("holder", at));
+        assert!(
+            f.message.contains("task 'fragile' (test) of stage 'holder'") && f.message.contains(what),
+            "{}",
+            f.message
+        );
+        assert_eq!(c.frame.command.mode, CommandMode::Damping);
+    }
+}
+
+/// Fails its lifecycle `start`.
+struct Unstartable;
+
+impl Stage for Unstartable {
+    fn start(&mut self, _robot: &Robot) -> Result<(), StageError> {
+        Err(StageError::new("the motors are not powered"))
+    }
+    fn process(&mut self, _: &TickContext, _: &mut ControlFrame) -> Result<(), StageError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_failing_start_is_one_fault_and_safe_mode() {
+    let robot = robot();
+    let slot = StageSlot {
+        name: "power".into(),
+        plugin: "unstartable".into(),
+        tasks: Vec::new(),
+        kind: StageKind::JointController,
+        divider: 1,
+        stage: GuardedStage::new("stage 'power' (plug-in unstartable)", Box::new(Unstartable)),
+        timing: LatencyHistogram::new(),
+    };
+    let mut c = Controller::new(robot.clone(), vec![slot], 1000.0);
+    let fault = c.start().unwrap_err().clone();
+    assert_eq!(fault.source, "power");
+    assert!(fault.message.contains("failed in start: the motors are not powered"), "{}", fault.message);
+    assert!(c.safe_mode);
+    assert_eq!(c.faults.len(), 1);
+    // Ticks after it stay in safe mode and record nothing more.
+    let state = standing_state(&robot);
+    assert_eq!(c.update(&state, OperatorCommand::default()).mode, CommandMode::Damping);
+    assert_eq!(c.faults.len(), 1);
 }

@@ -173,6 +173,10 @@ type LoopResult = Result<(End, RunStats, serde_json::Value), String>;
 
 fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts: &RunOptions) -> LoopResult {
     let cfg = &loaded.config;
+    // Lifecycle `start` before anything else is opened; a failure is already a recorded fault.
+    if controller.start().is_err() {
+        return Ok((End::Faulted, RunStats::default(), json!({})));
+    }
     let robot = controller.robot.clone();
     let id = cfg.bridge.id.clone().unwrap_or_else(|| robot.name.clone());
     let keys = Keys::of(&cfg.transport, &id);
@@ -248,7 +252,6 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         bar
     });
 
-    controller.start().map_err(|f| format!("{}: {}", f.source, f.message))?;
     let wall_start = Instant::now();
     let scenario = Scenario::new(cfg.scenario.clone());
     let watchdog = Duration::from_secs_f64(cfg.bridge.watchdog_ms / 1000.0);
@@ -365,9 +368,16 @@ fn summarize(loaded: &LoadedConfig, c: &Controller, stats: &RunStats, extra: &se
         let counters: serde_json::Map<String, serde_json::Value> =
             s.stage.counters().into_iter().map(|(k, v)| (k.to_string(), json!(v))).collect();
         if let Some(n) = counters.get("qp_failures") {
-            qp_failures.insert(s.plugin.clone(), n.clone());
+            qp_failures.insert(s.name.clone(), n.clone());
         }
-        stages.push(json!({ "name": s.name, "plugin": s.plugin, "rate_divider": s.divider, "us": s.timing.summary(), "counters": counters }));
+        stages.push(json!({
+            "name": s.name,
+            "plugin": s.plugin,
+            "tasks": s.tasks,
+            "rate_divider": s.divider,
+            "us": s.timing.summary(),
+            "counters": counters,
+        }));
     }
     let fall_time = extra.get("fall_time_s").and_then(|v| v.as_f64());
     let mut out = json!({
@@ -380,7 +390,7 @@ fn summarize(loaded: &LoadedConfig, c: &Controller, stats: &RunStats, extra: &se
         "stages": stages,
         "overruns": c.overruns,
         "clamped_torques": c.clamped_torques,
-        "safe_mode_entries": c.safe_mode_entries,
+        "safe_mode": c.safe_mode,
         "faults": c.faults,
         "phases": stats.phases,
         "walk": stats.walk(10.0),

@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
+use stride_core::plugin::{StageEntry, StaticRegistry, TaskEntry};
 
 pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -169,5 +170,26 @@ pub fn wait_for_telemetry(dir: &Path, bytes: u64) {
     while std::fs::metadata(dir.join("telemetry.csv")).map(|m| m.len()).unwrap_or(0) < bytes {
         assert!(std::time::Instant::now() < deadline, "the run never got going");
         std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+/// The workspace's plug-ins linked statically (for in-process tests of whole stacks).
+pub fn static_registry() -> StaticRegistry {
+    StaticRegistry {
+        stages: vec![
+            StageEntry::of::<dcm_planner::DcmPlanner>(),
+            StageEntry::of::<swing_trajectory::SwingPolynomial>(),
+            StageEntry::of::<centroidal_balance::CentroidalBalance>(),
+            StageEntry::of::<task_priority_ik::TaskPriorityIk>(),
+            StageEntry::of::<wbic::Wbic>(),
+            StageEntry::of::<joint_pd::JointPd>(),
+        ],
+        tasks: vec![
+            TaskEntry::of::<wbc_tasks::ContactTask>(),
+            TaskEntry::of::<wbc_tasks::FramePositionTask>(),
+            TaskEntry::of::<wbc_tasks::BodyOrientationTask>(),
+            TaskEntry::of::<wbc_tasks::ComTask>(),
+            TaskEntry::of::<wbc_tasks::JointPostureTask>(),
+        ],
     }
 }

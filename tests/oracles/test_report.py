@@ -99,8 +99,8 @@ def write_walk_run(d, n=20000, fall=True):
     summary = {
         "bridge": {"control_dt": dt, "fixed_base": False, "mode": "lockstep", "sim_dt": dt},
         "config": "configs/fake_walk.toml", "robot": "point_foot", "duration_s": float(t[-1]), "ticks": n,
-        "rate_hz": 1000.0, "overruns": 0, "telemetry_dropped": 0, "safe_mode_entries": int(fall),
-        "clamped_torques": 0, "qp_failures": {"dcm_planner": 0.0},
+        "rate_hz": 1000.0, "overruns": 0, "telemetry_dropped": 0, "safe_mode": bool(fall),
+        "clamped_torques": 0, "qp_failures": {"planner": 0.0},
         "fell": fall, "fall_time_s": fall_t,
         "faults": [{"message": "the robot fell", "source": "fall", "tick": int(fall_t / dt), "time_s": fall_t}] if fall else [],
         "phases": [{"name": "stand", "start_s": 0.0, "end_s": 0.499}, {"name": "step_in_place", "start_s": 0.5, "end_s": 1.499},

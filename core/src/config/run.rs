@@ -269,6 +269,9 @@ fn default_max_tilt() -> f64 {
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct StageConfig {
+    /// The stage's label in telemetry (`{name}_us`), faults, the summary and
+    /// the monitor; unique within the config (default: the stage kind).
+    pub name: Option<String>,
     /// What the stage is: planner, swing, balance, kinematic_wbc, dynamic_wbc, joint_controller.
     pub stage: crate::control::StageKind,
     /// The plug-in providing it (a stage name exported by a plug-in library).
@@ -372,6 +375,12 @@ pub const SCHEMA: &[SchemaKey] = &[
         "required",
         "what the stage is",
     ),
+    key(
+        "stages[].name",
+        "string",
+        "stages[].stage",
+        "the stage's label in telemetry, faults, the summary and the monitor; unique within the config",
+    ),
     key("stages[].plugin", "string", "required", "the plug-in stage providing it"),
     key("stages[].rate_hz", "float", "rate_hz", "stage rate; must divide the control rate"),
     key("stages[].params", "table", "{}", "the plug-in's parameters (see the plug-in's documentation)"),
@@ -379,6 +388,6 @@ pub const SCHEMA: &[SchemaKey] = &[
         "stages[].tasks",
         "array of tables",
         "[]",
-        "task-priority stack, highest priority first: { kind = task plug-in, ...its parameters }",
+        "task-priority stack, highest priority first: { kind = task plug-in, name = label (default: kind, unique within the config), ...its parameters }",
     ),
 ];

@@ -20,7 +20,7 @@ mod loader;
 mod manifest;
 
 pub use abi::{ABI_VERSION, CompatRecord, FixedStr};
-pub use guard::{GuardedStage, GuardedTask, panic_message};
+pub use guard::{GuardedStage, GuardedTask, TaskFaults, panic_message};
 pub use loader::{LoadedPlugin, PluginError, PluginLoader, PluginRegistry, StaticRegistry};
 pub use manifest::{PluginManifest, StageEntry, TaskEntry};
 

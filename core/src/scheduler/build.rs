@@ -5,7 +5,7 @@
 use super::{Controller, StageSlot, timing::LatencyHistogram};
 use crate::config::{ConfigError, LoadedConfig};
 use crate::control::Params;
-use crate::plugin::{GuardedStage, GuardedTask, PluginError, PluginLoader, PluginRegistry};
+use crate::plugin::{GuardedStage, GuardedTask, PluginError, PluginLoader, PluginRegistry, TaskFaults};
 use crate::robot::{Robot, RobotError};
 use std::path::{Path, PathBuf};
 
@@ -70,6 +70,9 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
     }
 
     let mut slots = Vec::with_capacity(cfg.stages.len());
+    // Names given so far (stages, tasks), with the key that gave each: names are unique within a config.
+    let mut stage_names: Vec<(String, String)> = Vec::with_capacity(cfg.stages.len());
+    let mut task_names: Vec<(String, String)> = Vec::new();
     let starts: Vec<usize> = cfg.stages.iter().map(|s| s.span().start).collect();
     for (i, spanned) in cfg.stages.iter().enumerate() {
         let span = stage_span(text, spanned.span(), starts.get(i + 1).copied());
@@ -97,7 +100,19 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
             )
             .into());
         }
+        let stage_name = stage.name.clone().unwrap_or_else(|| stage.stage.as_str().to_string());
+        if stage_name.is_empty() || !stage_name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            let msg = format!(
+                "expected a name of ASCII letters, digits and '_' (it names the telemetry column `<name>_us`), got {stage_name:?}"
+            );
+            return Err(here("name", msg).into());
+        }
+        unique_name(&mut stage_names, &stage_name, &key, "stage")
+            .map_err(|msg| here(if stage.name.is_some() { "name" } else { "stage" }, msg))?;
+        // Panics in a task's `dim` or `active` land here and fault the stage that holds the task.
+        let task_faults = TaskFaults::default();
         let mut tasks = Vec::with_capacity(stage.tasks.len());
+        let mut stack = Vec::with_capacity(stage.tasks.len());
         for (j, task) in stage.tasks.iter().enumerate() {
             let task_key = format!("{key}.tasks[{j}]");
             let span = task_span(text, span.clone(), j);
@@ -113,29 +128,61 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
             })?;
             let mut table = task.clone();
             table.remove("kind");
-            // `name` labels the task in messages; it is not a task parameter.
-            table.remove("name");
-            let name = table.get("name").and_then(|n| n.as_str()).unwrap_or(kind).to_string();
+            // `name` labels the task in faults and messages; it is not a task parameter.
+            let name = match table.remove("name") {
+                None => kind.to_string(),
+                Some(toml::Value::String(n)) => n,
+                Some(other) => {
+                    let msg = format!("expected a string (the task's label), got {}", other.type_str());
+                    return Err(ConfigError::at_key(file, format!("{task_key}.name"), msg)
+                        .located_in(text, span.clone())
+                        .into());
+                }
+            };
+            let name_key = if task.contains_key("name") { "name" } else { "kind" };
+            unique_name(&mut task_names, &name, &task_key, "task").map_err(|msg| {
+                ConfigError::at_key(file, format!("{task_key}.{name_key}"), msg).located_in(text, span.clone())
+            })?;
             let params = Params::new(&table, file, text, span.clone(), &task_key);
             let created = guarded_create(file, &task_key, || (task_entry.create)(&params, &robot))
                 .map_err(|e| e.located_in(text, span.clone()))?;
-            tasks.push(Box::new(GuardedTask::new(format!("{}/{name}", stage.plugin), created))
-                as Box<dyn crate::control::Task>);
+            let label = format!("task '{name}' ({kind}) of stage '{stage_name}'");
+            stack.push(name);
+            tasks
+                .push(Box::new(GuardedTask::new(label, created, task_faults.clone())) as Box<dyn crate::control::Task>);
         }
         let params_key = format!("{key}.params");
         let params = Params::new(&stage.params, file, text, span.clone(), &params_key).with_tasks(tasks);
         let created = guarded_create(file, &params_key, || (entry.create)(&params, &robot))
             .map_err(|e| e.located_in(text, span.clone()))?;
+        if let Some(panic) = task_faults.first() {
+            return Err(ConfigError::at_key(file, format!("{key}.tasks"), panic.to_string())
+                .located_in(text, span.clone())
+                .into());
+        }
+        let label = format!("stage '{stage_name}' (plug-in {})", stage.plugin);
         slots.push(StageSlot {
-            name: stage.stage.as_str().to_string(),
+            name: stage_name,
             plugin: stage.plugin.clone(),
+            tasks: stack,
             kind: stage.stage,
             divider: divider as u64,
-            stage: GuardedStage::new(stage.plugin.clone(), created),
+            stage: GuardedStage::new(label, created).with_task_faults(task_faults),
             timing: LatencyHistogram::new(),
         });
     }
     Ok(Controller::new(robot, slots, cfg.rate_hz))
+}
+
+/// Records `name` (a `what`: stage or task) given at `key`, or says where it was given before.
+fn unique_name(seen: &mut Vec<(String, String)>, name: &str, key: &str, what: &str) -> Result<(), String> {
+    if let Some((_, first)) = seen.iter().find(|(n, _)| n == name) {
+        return Err(format!(
+            "{what} name '{name}' is already used by `{first}`: names are unique within a config (give one a `name = \"...\"`)"
+        ));
+    }
+    seen.push((name.to_string(), key.to_string()));
+    Ok(())
 }
 
 /// Calls a plug-in factory behind the panic boundary.

@@ -26,9 +26,12 @@ use timing::LatencyHistogram;
 
 /// A stage in the tick, with its rate and timing.
 pub struct StageSlot {
-    /// The config's name for the stage (e.g. "planner") and the plug-in behind it.
+    /// The config's name for the stage (`name`, default its kind, e.g. "planner"), unique
+    /// within the config, and the plug-in behind it.
     pub name: String,
     pub plugin: String,
+    /// The names of its task stack, highest priority first (empty without one).
+    pub tasks: Vec<String>,
     pub kind: StageKind,
     /// Runs every `divider` ticks.
     pub divider: u64,
@@ -49,8 +52,9 @@ pub struct Controller {
     pub ticks: u64,
     pub overruns: u64,
     pub clamped_torques: u64,
+    /// Safe mode (joint damping) is entered on the first fault and kept for the rest of the run.
     pub safe_mode: bool,
-    pub safe_mode_entries: u32,
+    /// Every fault, in order; the first is why safe mode was entered.
     pub faults: Vec<Fault>,
     q: DVector<f64>,
     v: DVector<f64>,
@@ -75,7 +79,6 @@ impl Controller {
             overruns: 0,
             clamped_torques: 0,
             safe_mode: false,
-            safe_mode_entries: 0,
             faults: Vec::with_capacity(16),
             q: DVector::zeros(nq),
             v: DVector::zeros(nv),
@@ -85,24 +88,29 @@ impl Controller {
         }
     }
 
-    /// Starts every stage (lifecycle `start`); a failure is a fault.
-    pub fn start(&mut self) -> Result<(), Fault> {
-        for slot in &mut self.stages {
-            if let Err(e) = slot.stage.start(&self.robot) {
-                let fault = Fault { tick: 0, time_s: 0.0, source: slot.plugin.clone(), message: e.0 };
-                self.enter_safe_mode(fault.clone());
-                return Err(fault);
+    /// Starts every stage (lifecycle `start`). A failure is a fault: it is
+    /// recorded (once, here), safe mode is entered, and it is returned.
+    pub fn start(&mut self) -> Result<(), &Fault> {
+        let failed = self.stages.iter_mut().find_map(|slot| {
+            slot.stage.start(&self.robot).err().map(|e| Fault {
+                tick: 0,
+                time_s: 0.0,
+                source: slot.name.clone(),
+                message: e.0,
+            })
+        });
+        match failed {
+            None => Ok(()),
+            Some(fault) => {
+                self.enter_safe_mode(fault);
+                Err(self.faults.last().expect("just recorded"))
             }
         }
-        Ok(())
     }
 
     /// Records `fault` and switches to safe mode (joint damping) for good.
     pub fn enter_safe_mode(&mut self, fault: Fault) {
-        if !self.safe_mode {
-            self.safe_mode = true;
-            self.safe_mode_entries += 1;
-        }
+        self.safe_mode = true;
         self.faults.push(fault);
     }
 
@@ -125,6 +133,7 @@ impl Controller {
             let t_dyn = start.elapsed().as_nanos() as u64;
             self.dynamics_timing.record(t_dyn);
             self.last_stage_ns[0] = t_dyn;
+            let mut failed = None;
             for (k, slot) in self.stages.iter_mut().enumerate() {
                 if !tick.is_multiple_of(slot.divider) {
                     self.last_stage_ns[k + 1] = 0;
@@ -147,12 +156,12 @@ impl Controller {
                 slot.timing.record(ns);
                 self.last_stage_ns[k + 1] = ns;
                 if let Err(e) = result {
-                    let fault = Fault { tick, time_s: state.stamp, source: slot.plugin.clone(), message: e.0 };
-                    self.safe_mode = true;
-                    self.safe_mode_entries += 1;
-                    self.faults.push(fault);
+                    failed = Some(Fault { tick, time_s: state.stamp, source: slot.name.clone(), message: e.0 });
                     break;
                 }
+            }
+            if let Some(fault) = failed {
+                self.enter_safe_mode(fault);
             }
         }
         if !self.safe_mode {
