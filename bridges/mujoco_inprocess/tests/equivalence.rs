@@ -183,13 +183,13 @@ fn stepping_case(what: &str, cfg: SimConfig, cmd: Option<Command>, steps: usize)
     sim.read_state(0, &mut s);
     a.state(&format!("{what}, tick 0"), &s, &theirs[0]);
     let zero = vec![0.0; sim.nj()];
-    for k in 1..=steps {
+    for (k, th) in theirs.iter().enumerate().skip(1) {
         match &cmd {
             Some(c) => sim.step(Some(c)),
             None => sim.step_torque(&zero),
         }
         sim.read_state(k as u64, &mut s);
-        a.state(&format!("{what}, tick {k}"), &s, &theirs[k]);
+        a.state(&format!("{what}, tick {k}"), &s, th);
     }
     a.report(&format!("stepping, {what}, {steps} ticks × {} substeps", sim.substeps()));
 }
