@@ -55,3 +55,28 @@ fn fixed_base_keeps_the_free_flyer_shape() {
     assert_eq!(&s.q[..7], &s0.q[..7], "constant base pose");
     assert!(s.v[..6].iter().all(|&x| x == 0.0));
 }
+
+/// The settings `stride run` gives the Python bridge (src/run/bridge.rs), from a run config.
+#[test]
+fn sim_config_from_a_run_config() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let overrides = [
+        "bridge.initial_height=0.9".to_string(),
+        "scenario.push=[{at_s = 0.5, force_n = [10.0, 0.0, 0.0], duration_s = 0.1}]".to_string(),
+    ];
+    let loaded =
+        stride_core::config::load_run_config(&root.join("configs/point_foot_fixed_base.toml"), &overrides).unwrap();
+    let robot = stride_core::robot::Robot::load(&root.join("robots/point_foot")).unwrap();
+    let cfg = SimConfig::from_run(&loaded.config, &robot);
+    assert!(cfg.fixed_base);
+    assert_eq!(cfg.control_dt, Some(1.0 / loaded.config.rate_hz));
+    assert_eq!(cfg.pushes.len(), 1);
+    assert_eq!(cfg.pushes[0].body, "base");
+    let q0 = cfg.initial_q.clone().unwrap();
+    assert_eq!(q0[2], 0.9);
+    let sim = Sim::load(&robot.dir, &cfg).unwrap();
+    let s = sim.state(0);
+    assert_eq!(s.q[2], 0.9);
+    assert_eq!(&s.q[7..], &q0[7..]);
+    assert_eq!(sim.joint_names(), robot.model.actuated_joint_names().collect::<Vec<_>>());
+}
