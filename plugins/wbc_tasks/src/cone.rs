@@ -1,5 +1,5 @@
 //! The linearised friction cone (seed slide "Centroidal Dynamics (2)",
-//! "Approximation Cone"; with μ restored, DESIGN.md "Friction pyramid basis"):
+//! "Approximation Cone", whose basis omits μ, i.e. takes μ = 1; here with μ):
 //! `U = [u_1 … u_m]`, `u_i = [μ cos(2π(i−1)/m), μ sin(2π(i−1)/m), 1]` in the
 //! contact frame. Edges lie on the true cone, so `f = R_C U ρ`, `ρ ≥ 0`, is an
 //! inner (conservative) pyramid.

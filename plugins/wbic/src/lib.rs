@@ -13,7 +13,9 @@
 //! δ_f is a 3D world force per contact; the pyramid is written by its face
 //! normals (`wbc_tasks::cone::face_normal`), the same pyramid the balance QP
 //! uses. There is deliberately **no** hard contact-acceleration equality
-//! (DESIGN.md: with only 6 relaxations it is infeasible in double support);
+//! (as in Cheetah-Software's WBIC: on top of the dynamics' rows it leaves only
+//! the 6 floating-base relaxations to satisfy 3 rows per stance contact, so in
+//! double support it forces them to zero and can make the QP infeasible);
 //! contacts are the kinematic WBC's top-priority task, so q̈ᵈ already keeps
 //! them still.
 //!
