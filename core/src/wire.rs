@@ -203,11 +203,6 @@ pub fn decode_header(bytes: &[u8]) -> Result<(Header, &[u8]), WireError> {
     Ok((Header { kind, seq, stamp, schema }, payload))
 }
 
-/// Peek at the kind of a message (validates the header only).
-pub fn peek_kind(bytes: &[u8]) -> Result<MessageKind, WireError> {
-    decode_header(bytes).map(|(h, _)| h.kind)
-}
-
 fn expect_kind(bytes: &[u8], expected: MessageKind) -> Result<(Header, &[u8]), WireError> {
     let (h, p) = decode_header(bytes)?;
     if h.kind != expected {

@@ -44,13 +44,11 @@ pub struct Plan {
     /// Desired base orientation and angular velocity (world).
     pub base_rotation: Matrix3<f64>,
     pub base_angular_velocity: Vector3<f64>,
-    /// Measured DCM ξ = c + ċ/ω₀ and the planner's DCM offset target (world, xy).
+    /// Measured DCM ξ = c + ċ/ω₀ (world).
     pub dcm: Vector3<f64>,
-    pub dcm_offset: Vector3<f64>,
-    /// Steps completed, and the current step's planned duration and elapsed time [s].
+    /// Steps completed, and the current step's planned duration [s].
     pub steps: u64,
     pub step_duration: f64,
-    pub step_elapsed: f64,
 }
 
 /// A swing-foot reference (world frame).
@@ -106,10 +104,8 @@ impl ControlFrame {
                 base_rotation: Matrix3::identity(),
                 base_angular_velocity: Vector3::zeros(),
                 dcm: Vector3::zeros(),
-                dcm_offset: Vector3::zeros(),
                 steps: 0,
                 step_duration: 0.0,
-                step_elapsed: 0.0,
             },
             swing: vec![
                 SwingReference {

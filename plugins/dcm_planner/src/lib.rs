@@ -650,9 +650,7 @@ impl Stage for DcmPlanner {
                 plan.com = Vector3::new(mid.x, mid.y, zc);
                 plan.com_velocity = Vector3::zeros();
                 plan.com_acceleration = Vector3::zeros();
-                plan.dcm_offset = Vector3::zeros();
                 plan.step_duration = 0.0;
-                plan.step_elapsed = 0.0;
             }
             Mode::Single => {
                 // The stance contact point is the CoP; a rolling ball's moves
@@ -673,9 +671,6 @@ impl Stage for DcmPlanner {
                     swing_elapsed: t,
                     swing_duration: t_step,
                 };
-                let (s, cth) = self.heading.sin_cos();
-                let b = self.solution.b;
-                plan.dcm_offset = Vector3::new(cth * b[0] - s * b[1], s * b[0] + cth * b[1], 0.0);
                 if finite3(&c) && finite3(&vc) {
                     plan.com = Vector3::new(c.x, c.y, zc);
                     plan.com_velocity = Vector3::new(vc.x, vc.y, 0.0);
@@ -687,7 +682,6 @@ impl Stage for DcmPlanner {
                     plan.com_acceleration = Vector3::zeros();
                 }
                 plan.step_duration = t_step;
-                plan.step_elapsed = t;
             }
         }
         Ok(())
