@@ -39,7 +39,7 @@ fn registry() -> StaticRegistry {
     StaticRegistry {
         stages: vec![
             StageEntry::of::<dcm_planner::DcmPlanner>(),
-            StageEntry::of::<swing_trajectory::SwingPolynomial>(),
+            StageEntry::of::<swing_polynomial::SwingPolynomial>(),
             StageEntry::of::<centroidal_balance::CentroidalBalance>(),
             StageEntry::of::<task_priority_ik::TaskPriorityIk>(),
             StageEntry::of::<wbic::Wbic>(),
