@@ -289,16 +289,146 @@ fn finite3(v: &Vector3<f64>) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
+/// A parameter that breaks its constraint: its key in the plug-in's table
+/// (dotted for a nested table, e.g. `weights.step`) and what it must be.
+/// A constraint between two keys names both; `create` reports it at the
+/// first of them the config writes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InvalidParam {
+    pub keys: Vec<&'static str>,
+    pub message: String,
+}
+
+impl InvalidParam {
+    fn new(key: &'static str, message: impl Into<String>) -> Self {
+        InvalidParam { keys: vec![key], message: message.into() }
+    }
+
+    fn between(keys: [&'static str; 2], message: impl Into<String>) -> Self {
+        InvalidParam { keys: keys.to_vec(), message: message.into() }
+    }
+
+    /// The key to report: the first of `keys` that `written` says the config
+    /// writes, else the first.
+    pub fn key(&self, written: impl Fn(&str) -> bool) -> &'static str {
+        self.keys.iter().copied().find(|k| written(k)).unwrap_or(self.keys[0])
+    }
+}
+
+impl std::fmt::Display for InvalidParam {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "`{}`: {}", self.keys[0], self.message)
+    }
+}
+
+fn ensure(ok: bool, error: impl FnOnce() -> InvalidParam) -> Result<(), InvalidParam> {
+    if ok { Ok(()) } else { Err(error()) }
+}
+
+/// Each parameter's constraint, checked in the order of the parameters'
+/// dependencies (`t_max` after `t_min`, and so on); `z_c`, `omega` and `l_p`
+/// are the values used (given, or from the standing posture).
+fn validate(p: &DcmPlannerParams, z_c: f64, omega: f64, l_p: f64) -> Result<(), InvalidParam> {
+    ensure(z_c.is_finite() && z_c > 0.05, || {
+        InvalidParam::between(
+            ["com_height", "contact_height"],
+            format!(
+                "the CoM height above the ground (`com_height`, or from the standing posture and `contact_height`) \
+                 must be > 0.05 m (got {z_c} m)"
+            ),
+        )
+    })?;
+    ensure(omega.is_finite() && omega > 0.0, || {
+        InvalidParam::between(
+            ["omega", "gravity"],
+            format!("ω₀ (`omega`, or √(gravity / com_height)) must be finite and > 0 (got {omega})"),
+        )
+    })?;
+    for (key, v) in [("max_acceleration", p.max_acceleration), ("max_yaw_acceleration", p.max_yaw_acceleration)] {
+        ensure(v > 0.0, || InvalidParam::new(key, format!("must be > 0 (got {v})")))?;
+    }
+    ensure(p.heading_leash > 0.0, || {
+        InvalidParam::new("heading_leash", format!("must be > 0 (got {})", p.heading_leash))
+    })?;
+    ensure(p.heading_leash_per_yaw_rate >= 0.0, || {
+        InvalidParam::new("heading_leash_per_yaw_rate", format!("must be ≥ 0 (got {})", p.heading_leash_per_yaw_rate))
+    })?;
+    ensure(p.t_min.is_finite() && p.t_min > 0.0, || {
+        InvalidParam::new("t_min", format!("must be finite and > 0 (got {})", p.t_min))
+    })?;
+    ensure(p.t_max.is_finite() && p.t_max > p.t_min, || {
+        InvalidParam::between(
+            ["t_max", "t_min"],
+            format!("need t_min < t_max (got t_min = {}, t_max = {})", p.t_min, p.t_max),
+        )
+    })?;
+    ensure(p.t_nom_max.is_finite() && p.t_nom_max >= p.t_min, || {
+        InvalidParam::between(
+            ["t_nom_max", "t_min"],
+            format!("need t_min ≤ t_nom_max (got t_min = {}, t_nom_max = {})", p.t_min, p.t_nom_max),
+        )
+    })?;
+    ensure(p.t_nom_max <= p.t_max, || {
+        InvalidParam::between(
+            ["t_nom_max", "t_max"],
+            format!("need t_nom_max ≤ t_max (got t_nom_max = {}, t_max = {})", p.t_nom_max, p.t_max),
+        )
+    })?;
+    for (key, v) in [("shortening_rate", p.shortening_rate), ("commit_horizon", p.commit_horizon)] {
+        ensure(v.is_finite() && v >= 0.0, || InvalidParam::new(key, format!("must be finite and ≥ 0 (got {v})")))?;
+    }
+    for (key, v) in [("l_min", p.l_min), ("l_max", p.l_max), ("w_min", p.w_min), ("w_max", p.w_max)] {
+        ensure(v.is_finite(), || InvalidParam::new(key, format!("must be finite (got {v})")))?;
+    }
+    ensure(p.l_min < p.l_max, || {
+        InvalidParam::between(
+            ["l_max", "l_min"],
+            format!("need l_min < l_max (got l_min = {}, l_max = {})", p.l_min, p.l_max),
+        )
+    })?;
+    ensure(p.w_min < p.w_max, || {
+        InvalidParam::between(
+            ["w_max", "w_min"],
+            format!("need w_min < w_max (got w_min = {}, w_max = {})", p.w_min, p.w_max),
+        )
+    })?;
+    ensure(l_p + p.w_min > 0.0, || {
+        InvalidParam::between(
+            ["w_min", "l_p"],
+            format!(
+                "need l_p + w_min > 0: the narrowest step keeps the feet apart (got l_p = {l_p}, w_min = {})",
+                p.w_min
+            ),
+        )
+    })?;
+    let w = &p.weights;
+    for (key, v) in [
+        ("weights.step", &w.step[..]),
+        ("weights.tau", std::slice::from_ref(&w.tau)),
+        ("weights.offset", &w.offset[..]),
+        ("weights.slack", &w.slack[..]),
+    ] {
+        ensure(v.iter().all(|x| x.is_finite() && *x > 0.0), || {
+            InvalidParam::new(key, format!("must be finite and > 0 (got {v:?})"))
+        })?;
+    }
+    Ok(())
+}
+
 impl DcmPlanner {
     /// Builds the planner from parsed parameters (what `create` does after parsing).
-    pub fn from_params(p: DcmPlannerParams, robot: &Robot) -> Result<Self, String> {
-        let find = |name: &str| {
+    /// A parameter outside its range is an [`InvalidParam`] naming that key.
+    pub fn from_params(p: DcmPlannerParams, robot: &Robot) -> Result<Self, InvalidParam> {
+        let find = |key: &'static str, name: &str| {
             robot.contacts.iter().position(|c| c.name == name).ok_or_else(|| {
                 let names: Vec<&str> = robot.contacts.iter().map(|c| c.name.as_str()).collect();
-                format!("robot `{}` has no contact `{name}` (contacts: {})", robot.name, names.join(", "))
+                InvalidParam::new(
+                    key,
+                    format!("robot `{}` has no contact `{name}` (contacts: {})", robot.name, names.join(", ")),
+                )
             })
         };
-        let idx = [find(&p.left_contact)?, find(&p.right_contact)?];
+        let idx = [find("left_contact", &p.left_contact)?, find("right_contact", &p.right_contact)?];
         // Standing geometry: CoM height and feet spacing from FK at the standing posture.
         let mut dynm = RobotDynamics::new(robot);
         dynm.update(robot, &robot.standing_q, &DVector::zeros(robot.model.nv));
@@ -308,35 +438,7 @@ impl DcmPlanner {
         let z_c = p.com_height.unwrap_or(dynm.data.com.z - ground);
         let l_p = p.l_p.unwrap_or(((lf - rf).xy()).norm());
         let omega = p.omega.unwrap_or((p.gravity / z_c).sqrt());
-        let checks: [(&str, bool); 12] = [
-            ("com_height", z_c.is_finite() && z_c > 0.05),
-            ("omega", omega.is_finite() && omega > 0.0),
-            ("max_acceleration", p.max_acceleration > 0.0 && p.max_yaw_acceleration > 0.0),
-            ("heading_leash", p.heading_leash > 0.0 && p.heading_leash_per_yaw_rate >= 0.0),
-            ("t_min", p.t_min.is_finite() && p.t_min > 0.0),
-            ("t_max", p.t_max.is_finite() && p.t_max > p.t_min),
-            ("shortening_rate", p.shortening_rate.is_finite() && p.shortening_rate >= 0.0),
-            ("commit_horizon", p.commit_horizon.is_finite() && p.commit_horizon >= 0.0),
-            ("t_nom_max", p.t_nom_max.is_finite() && p.t_nom_max >= p.t_min && p.t_nom_max <= p.t_max),
-            ("l_max", p.l_min.is_finite() && p.l_max.is_finite() && p.l_min < p.l_max),
-            ("w_max", p.w_min.is_finite() && p.w_max.is_finite() && p.w_min < p.w_max && l_p + p.w_min > 0.0),
-            ("weights", {
-                let w = &p.weights;
-                w.step
-                    .iter()
-                    .chain(w.offset.iter())
-                    .chain(w.slack.iter())
-                    .chain([w.tau].iter())
-                    .all(|x| x.is_finite() && *x > 0.0)
-            }),
-        ];
-        for (key, ok) in checks {
-            if !ok {
-                return Err(format!(
-                    "invalid `{key}` (needs max_acceleration, max_yaw_acceleration, heading_leash > 0, 0 < t_min < t_max, shortening_rate ≥ 0, commit_horizon ≥ 0, t_min ≤ t_nom_max ≤ t_max, l_min < l_max, w_min < w_max with l_p + w_min > 0, positive finite weights, z_c > 0.05 m; got z_c = {z_c}, ω₀ = {omega}, l_p = {l_p})"
-                ));
-            }
-        }
+        validate(&p, z_c, omega, l_p)?;
         let gait = Gait {
             omega,
             t_min: p.t_min,
@@ -701,8 +803,23 @@ impl StagePlugin for DcmPlanner {
     const KIND: StageKind = StageKind::Planner;
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: DcmPlannerParams = params.parse()?;
-        DcmPlanner::from_params(p, robot).map_err(|m| params.error(params.key, m))
+        // A key the config does not write (a default, or a value from the
+        // standing posture) is reported at the table's header.
+        DcmPlanner::from_params(p, robot).map_err(|e| {
+            let key = format!("{}.{}", params.key, e.key(|k| written(params.table, k)));
+            ConfigError::at_key(params.file, key, e.message).located_in_or_at_start(params.text, params.span.clone())
+        })
     }
+}
+
+/// Whether `table` writes the dotted `key` (`weights.step`: key `step` of table `weights`).
+fn written(table: &toml::Table, key: &str) -> bool {
+    let mut parts = key.split('.');
+    let mut value = parts.next().and_then(|k| table.get(k));
+    for k in parts {
+        value = value.and_then(|v| v.get(k));
+    }
+    value.is_some()
 }
 
 #[cfg(test)]

@@ -638,13 +638,52 @@ fn params_parse_with_defaults_and_reject_unknown_keys() {
     assert_eq!(pl.qp.backend(), "clarabel");
     let e = create("t_mni = 0.25\n").err().unwrap();
     assert!(e.to_string().contains("t_mni"), "{e}");
-    assert!(create("t_min = 0.6\n").is_err());
-    let e = create("shortening_rate = -1.0\n").err().unwrap();
-    assert!(e.to_string().contains("shortening_rate"), "{e}");
-    let e = create("commit_horizon = -0.01\n").err().unwrap();
-    assert!(e.to_string().contains("commit_horizon"), "{e}");
-    let e = create("left_contact = \"nose\"\n").err().unwrap();
-    assert!(e.to_string().contains("nose"), "{e}");
+}
+
+#[test]
+fn each_invalid_parameter_is_an_error_at_its_own_key_and_line() {
+    let r = robot();
+    // (table text, key reported, its line, what the message says)
+    let cases: &[(&str, &str, usize, &str)] = &[
+        ("com_height = 0.01\n", "com_height", 1, "> 0.05 m"),
+        ("adapt_timing = true\ncontact_height = -1.0\n", "contact_height", 2, "> 0.05 m"),
+        ("adapt_timing = true\nomega = -1.0\n", "omega", 2, "ω₀"),
+        ("gravity = -9.81\n", "gravity", 1, "ω₀"),
+        ("max_acceleration = 0.0\n", "max_acceleration", 1, "must be > 0"),
+        ("adapt_timing = true\nmax_yaw_acceleration = -1.0\n", "max_yaw_acceleration", 2, "must be > 0"),
+        ("heading_leash = 0.0\n", "heading_leash", 1, "must be > 0"),
+        ("heading_leash_per_yaw_rate = -0.1\n", "heading_leash_per_yaw_rate", 1, "must be ≥ 0"),
+        ("adapt_timing = true\nt_min = 0.0\n", "t_min", 2, "must be finite and > 0"),
+        // t_max is the default 0.5: the error is at the key the config writes.
+        ("t_min = 0.6\n", "t_min", 1, "need t_min < t_max (got t_min = 0.6, t_max = 0.5)"),
+        ("t_min = 0.2\nt_max = 0.1\n", "t_max", 2, "need t_min < t_max"),
+        ("t_min = 0.3\nt_max = 0.5\nt_nom_max = 0.25\n", "t_nom_max", 3, "need t_min ≤ t_nom_max"),
+        ("t_max = 0.3\n", "t_max", 1, "need t_nom_max ≤ t_max (got t_nom_max = 0.35, t_max = 0.3)"),
+        ("t_max = 0.5\nt_nom_max = 0.6\n", "t_nom_max", 2, "need t_nom_max ≤ t_max"),
+        ("adapt_timing = true\nshortening_rate = -1.0\n", "shortening_rate", 2, "must be finite and ≥ 0"),
+        ("commit_horizon = -0.01\n", "commit_horizon", 1, "must be finite and ≥ 0"),
+        ("l_min = nan\n", "l_min", 1, "must be finite"),
+        ("l_min = 0.5\nl_max = 0.4\n", "l_max", 2, "need l_min < l_max"),
+        ("w_max = -0.2\n", "w_max", 1, "need w_min < w_max"),
+        ("adapt_timing = true\nw_min = -0.3\n", "w_min", 2, "need l_p + w_min > 0"),
+        ("w_min = -0.1\nl_p = 0.05\n", "w_min", 1, "(got l_p = 0.05, w_min = -0.1)"),
+        ("adapt_timing = true\n[weights]\nstep = [1.0, 0.0]\n", "weights.step", 3, "must be finite and > 0"),
+        ("weights = { tau = -1.0 }\n", "weights.tau", 1, "must be finite and > 0"),
+        ("[weights]\ntau = 1.0\noffset = [1000.0, inf]\n", "weights.offset", 3, "must be finite and > 0"),
+        ("[weights]\nslack = [0.0, 1e6]\n", "weights.slack", 2, "must be finite and > 0"),
+        ("adapt_timing = true\nleft_contact = \"nose\"\n", "left_contact", 2, "no contact `nose`"),
+        ("right_contact = \"left_foot_typo\"\n", "right_contact", 1, "no contact `left_foot_typo`"),
+    ];
+    for &(text, key, line, fragment) in cases {
+        let table: toml::Table = text.parse().unwrap();
+        let params = Params::new(&table, Path::new("x.toml"), text, 0..text.len(), "stages[0].params");
+        let e = DcmPlanner::create(&params, &r).err().unwrap_or_else(|| panic!("{text:?} was accepted"));
+        assert_eq!((e.key.as_str(), e.line), (format!("stages[0].params.{key}").as_str(), line), "{text:?}: {e}");
+        assert!(e.message.contains(fragment), "{text:?}: {e}");
+        let shown = e.to_string();
+        assert!(shown.starts_with(&format!("x.toml:{line}:")), "{shown}");
+        assert!(!shown.contains("needs max_acceleration"), "one constraint per message: {shown}");
+    }
 }
 
 #[test]
