@@ -7,6 +7,7 @@
 use super::abi::CompatRecord;
 use super::guard::panic_message;
 use super::manifest::{PluginManifest, StageEntry, TaskEntry};
+use std::mem::MaybeUninit;
 use std::panic::catch_unwind;
 use std::path::{Path, PathBuf};
 
@@ -201,14 +202,19 @@ pub fn load_plugin(path: &Path) -> Result<LoadedPlugin, PluginError> {
     };
     let compat_symbol = format!("stride_plugin_compat_{name}");
     // SAFETY: the symbol is declared by `export_plugin!` as
-    // `extern "C" fn() -> CompatRecord`, a #[repr(C)] value type.
-    let compat: libloading::Symbol<extern "C" fn() -> CompatRecord> = unsafe { lib.get(compat_symbol.as_bytes()) }
-        .map_err(|_| PluginError::NotAPlugin { path: path.into(), symbol: compat_symbol.clone() })?;
-    let record = catch_unwind(|| compat()).map_err(|p| PluginError::Panicked {
+    // `extern "C" fn() -> CompatRecord`, a #[repr(C)] value type. It is
+    // received as `MaybeUninit<CompatRecord>` (same size, alignment and ABI):
+    // a plug-in of an older ABI version writes a shorter record.
+    let compat: libloading::Symbol<extern "C" fn() -> MaybeUninit<CompatRecord>> =
+        unsafe { lib.get(compat_symbol.as_bytes()) }
+            .map_err(|_| PluginError::NotAPlugin { path: path.into(), symbol: compat_symbol.clone() })?;
+    let raw = catch_unwind(|| compat()).map_err(|p| PluginError::Panicked {
         path: path.into(),
         what: "reporting its record",
         message: panic_message(&*p),
     })?;
+    // SAFETY: returned by a plug-in's compat function.
+    let record = unsafe { CompatRecord::from_plugin(raw) };
     let host = CompatRecord::current();
     if record != host {
         return Err(PluginError::Incompatible { path: path.into(), plugin: record, host });

@@ -18,6 +18,10 @@ mod abi;
 mod guard;
 mod loader;
 mod manifest;
+#[cfg(test)]
+mod source_hash;
+#[cfg(test)]
+mod source_hash_tests;
 
 pub use abi::{ABI_VERSION, CompatRecord, FixedStr};
 pub use guard::{GuardedStage, GuardedTask, panic_message};

@@ -1,7 +1,9 @@
 //! Exports `stride_plugin_compat_mismatched_plugin` by hand: a `#[repr(C)]`
-//! struct laid out exactly like `stride_core::plugin::CompatRecord`
-//! (`u32`, `u64`, then NUL-padded strings of 32, 96 and 64 bytes) holding a
-//! record no host matches: ABI version 999, stride-core 0.0.0-mismatched.
+//! struct laid out like version 1 of `stride_core::plugin::CompatRecord`
+//! (`u32`, `u64`, then NUL-padded strings of 32, 96 and 64 bytes), the
+//! fields every version starts with, holding a record no host matches: ABI
+//! version 999, stride-core 0.0.0-mismatched. A host of another ABI version
+//! reads only those fields (its `source_hash` shows as 0).
 //!
 //! It also exports a manifest symbol that aborts the process if called, so a
 //! loader that went past the record check would crash the test loudly.
@@ -22,7 +24,7 @@ const fn fixed<const N: usize>(s: &str) -> FixedStr<N> {
     FixedStr { bytes }
 }
 
-/// Same fields, same order, same types as `CompatRecord`.
+/// Same fields, same order, same types as `CompatRecord` of ABI version 1.
 #[repr(C)]
 pub struct CompatRecord {
     pub abi_version: u32,
