@@ -165,8 +165,11 @@ fn workspace_manifest() -> String {
 /// and of `tests/data/drifted_plugin` next to it, built with the workspace's
 /// `Cargo.lock` into a target directory of their own. Both are kept across
 /// runs (only changed files are rewritten), so stride-core's dependencies
-/// are compiled once: the first run compiles them and the copied core (a
-/// few minutes on two cores), later runs only what changed in `core/`.
+/// are compiled once. Measured: the first run compiles 70 crates in 680 s
+/// (two cores shared with other builds, load ~10; the dependencies cannot
+/// be taken from the workspace's build, whose features zenoh unifies); a
+/// rerun compiles nothing (0.5 s), a change under `core/` rebuilds only the
+/// copied core and the plug-in.
 fn drift_dir() -> PathBuf {
     target_dir().join("stride-tests-abi-drift")
 }
@@ -204,12 +207,12 @@ fn drifted_dir() -> &'static PathBuf {
     })
 }
 
-/// The record after `prefix` on a line of `output`.
+/// The record after `prefix` in `output`: up to the `]` closing its
+/// features (`stride check` prints both records on the error's line).
 fn record_after<'a>(output: &'a str, prefix: &str) -> &'a str {
-    output
-        .lines()
-        .find_map(|l| l.trim_start().strip_prefix(prefix))
-        .unwrap_or_else(|| panic!("no `{prefix}` line in:\n{output}"))
+    let start = output.find(prefix).unwrap_or_else(|| panic!("no `{prefix}` in:\n{output}")) + prefix.len();
+    let len = output[start..].find(']').unwrap_or_else(|| panic!("no end of the record after `{prefix}`:\n{output}"));
+    &output[start..=start + len]
 }
 
 /// The hash of a stride-core's sources, as the record prints it.
