@@ -5,7 +5,7 @@
 //! Everything here is a small `Copy` value built on fixed-size nalgebra types:
 //! no heap, so the algorithms that use it allocate nothing.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix6, Quaternion, UnitQuaternion, Vector3, Vector6};
 
 /// The skew-symmetric matrix `[a]×` with `[a]× b = a × b`.
 #[inline]
@@ -56,6 +56,17 @@ impl Se3 {
     #[inline]
     pub fn act_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
         self.rotation * p + self.translation
+    }
+
+    /// A force given in the parent's coordinates (about its origin) in this
+    /// frame's: `[Rᵀ f; Rᵀ (n − p × f)]` (the transpose of the motion
+    /// transform, Featherstone eq. 2.25).
+    #[inline]
+    pub fn act_inv_force(&self, f: &Force) -> Force {
+        Force {
+            linear: self.rotation.tr_mul(&f.linear),
+            angular: self.rotation.tr_mul(&(f.angular - self.translation.cross(&f.linear))),
+        }
     }
 }
 
@@ -228,20 +239,60 @@ impl SpatialInertia {
         rotational: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     };
 
-    /// `body` (in a frame B) expressed about the origin of A, given `aMb`.
+    /// `body` (in a frame B) expressed about the origin of A, given `aMb`:
+    /// `I_O = R I_c Rᵀ + m (|c|² 1 − c cᵀ)` with `c = R c_B + p` (parallel
+    /// axes, Featherstone eq. 2.63). Only the six distinct entries of the
+    /// symmetric result are computed.
     #[inline]
     pub fn from_body(body: &Inertia, a_m_b: &Se3) -> Self {
         let c = a_m_b.act_point(&body.lever);
         let r = &a_m_b.rotation;
-        let ic = r * body.inertia * r.transpose();
-        // Parallel axes: I_O = I_c − m [c]×² = I_c + m (|c|² 1 − c cᵀ).
+        let a = r * body.inertia;
         let mc = c * body.mass;
-        let mut rotational = ic - mc * c.transpose();
         let d = mc.dot(&c);
-        rotational.m11 += d;
-        rotational.m22 += d;
-        rotational.m33 += d;
+        // Entry (i, j) of R I_c Rᵀ − m c cᵀ.
+        let e = |i: usize, j: usize| a.row(i).dot(&r.row(j)) - mc[i] * c[j];
+        let (xy, xz, yz) = (e(0, 1), e(0, 2), e(1, 2));
+        let rotational = Matrix3::new(e(0, 0) + d, xy, xz, xy, e(1, 1) + d, yz, xz, yz, e(2, 2) + d);
         SpatialInertia { mass: body.mass, moment: mc, rotational }
+    }
+
+    /// The same inertia expressed in the frame `m` (given in this inertia's
+    /// coordinates), about that frame's origin:
+    /// `h' = Rᵀ (h − m p)`, `I' = Rᵀ (I_O − (2 h·p − m|p|²) 1 + h pᵀ + p hᵀ − m p pᵀ) R`
+    /// (parallel axes from the origin to `p`, then a rotation), i.e. `Xᵀ I X`
+    /// for the motion transform `X` of `m` (Featherstone eq. 2.66).
+    #[inline]
+    pub fn act_inv(&self, m: &Se3) -> SpatialInertia {
+        let p = &m.translation;
+        let r = &m.rotation;
+        let shifted = self.moment - p * self.mass; // h − m p = m (c − p)
+        let d = 2.0 * self.moment.dot(p) - self.mass * p.norm_squared();
+        // I_p = I_O − d 1 + h pᵀ + p hᵀ − m p pᵀ = I_O − d 1 + h pᵀ + p (h − m p)ᵀ.
+        let mut about_p = self.rotational + self.moment * p.transpose() + p * shifted.transpose();
+        about_p.m11 -= d;
+        about_p.m22 -= d;
+        about_p.m33 -= d;
+        let a = r.tr_mul(&about_p);
+        let e = |i: usize, j: usize| a.row(i).dot(&r.column(j).transpose());
+        let (xy, xz, yz) = (e(0, 1), e(0, 2), e(1, 2));
+        SpatialInertia {
+            mass: self.mass,
+            moment: r.tr_mul(&shifted),
+            rotational: Matrix3::new(e(0, 0), xy, xz, xy, e(1, 1), yz, xz, yz, e(2, 2)),
+        }
+    }
+
+    /// The 6 × 6 matrix `[[m 1, −[h]×], [[h]×, I_O]]` of [`act`](Self::act).
+    #[inline]
+    pub fn matrix(&self) -> Matrix6<f64> {
+        let mut out = Matrix6::zeros();
+        let h = skew(&self.moment);
+        out.fixed_view_mut::<3, 3>(0, 0).fill_diagonal(self.mass);
+        out.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-h));
+        out.fixed_view_mut::<3, 3>(3, 0).copy_from(&h);
+        out.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rotational);
+        out
     }
 
     /// Centre of mass (the origin when the mass is zero).
@@ -329,6 +380,52 @@ pub fn log6(m: &Se3) -> Motion {
     let w = log3(&m.rotation);
     let v = se3_v(&w).try_inverse().unwrap_or_else(Matrix3::identity) * m.translation;
     Motion { linear: v, angular: w }
+}
+
+/// SE(3) exponential of the body twist `[v; ω]` as a unit quaternion and a
+/// translation: `exp(ω)` is `(cos θ/2, sin θ/2 · ω/θ)` with `θ = |ω|`, and the
+/// translation is `V(ω) v` (see [`exp6`]), with `1 − cos θ = 2 sin² θ/2` and
+/// `sin θ = 2 sin θ/2 cos θ/2` from one `sin_cos` (Murray, Li & Sastry,
+/// *A Mathematical Introduction to Robotic Manipulation*, eq. 2.36).
+pub fn exp6_quat(m: &Motion) -> (UnitQuaternion<f64>, Vector3<f64>) {
+    let w = &m.angular;
+    let t2 = w.norm_squared();
+    // (sin θ/2 / θ, cos θ/2, (1 − cos θ)/θ², (θ − sin θ)/θ³)
+    let (half, c, a, b) = if t2 < 1e-12 {
+        (0.5 - t2 / 48.0, 1.0 - t2 / 8.0, 0.5 - t2 / 24.0, 1.0 / 6.0 - t2 / 120.0)
+    } else {
+        let t = t2.sqrt();
+        let (sh, ch) = (0.5 * t).sin_cos();
+        (sh / t, ch, 2.0 * sh * sh / t2, (t - 2.0 * sh * ch) / (t2 * t))
+    };
+    let wv = w.cross(&m.linear);
+    let translation = m.linear + wv * a + w.cross(&wv) * b;
+    let rotation = UnitQuaternion::new_unchecked(Quaternion::new(c, w.x * half, w.y * half, w.z * half));
+    (rotation, translation)
+}
+
+/// SE(3) logarithm of the transform `(rotation, translation)` (inverse of
+/// [`exp6_quat`]): `ω = θ a` with `θ = 2 atan2(|u|, w)` for the quaternion
+/// `(w, u)` taken with `w ≥ 0` (so θ ∈ [0, π]), and
+/// `v = V(ω)⁻¹ p = p − ½ ω × p + β ω × (ω × p)`,
+/// `β = 1/θ² − cot(θ/2) / (2θ)` (Blanco, *A tutorial on SE(3) transformation
+/// parameterizations and on-manifold optimization*, 2010, eq. 9.26).
+pub fn log6_quat(rotation: &UnitQuaternion<f64>, translation: &Vector3<f64>) -> Motion {
+    let q = rotation.quaternion();
+    let (w, u) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
+    let s2 = u.norm_squared();
+    // (θ / |u|, β)
+    let (scale, beta) = if s2 < 1e-12 {
+        // θ ≈ 2|u|/w: 2 atan(s/w)/s = (2/w)(1 − s²/(3w²)), β = 1/12 + θ²/720.
+        (2.0 / w * (1.0 - s2 / (3.0 * w * w)), 1.0 / 12.0 + 4.0 * s2 / 720.0)
+    } else {
+        let s = s2.sqrt();
+        let t = 2.0 * s.atan2(w);
+        (t / s, 1.0 / (t * t) - w / (2.0 * s * t))
+    };
+    let omega = u * scale;
+    let wp = omega.cross(translation);
+    Motion { linear: translation - wp * 0.5 + omega.cross(&wp) * beta, angular: omega }
 }
 
 /// A unit quaternion `(x, y, z, w)` from a rotation matrix.

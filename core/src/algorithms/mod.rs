@@ -15,7 +15,7 @@ mod rnea;
 pub use centroidal::{ccrba, centroidal_momentum_drift};
 pub use com::{center_of_mass, jacobian_center_of_mass};
 pub use configuration::{ConfigurationError, check_configuration, difference, integrate, neutral};
-pub use crba::crba;
+pub use crba::{crba, crba_upper};
 pub use jacobian::{
     ReferenceFrame, frame_classical_acceleration, frame_jacobian, point_classical_acceleration, point_jacobian,
 };

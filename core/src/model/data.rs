@@ -28,11 +28,13 @@ pub struct Data {
     pub o_inertia: Vec<SpatialInertia>,
     /// Composite (subtree) inertia of each joint about the world origin.
     pub o_ycrb: Vec<SpatialInertia>,
-    /// `I^c_i S_k` for each velocity index k of joint i: the momentum of
-    /// joint i's subtree moving at S_k (crba scratch; pinocchio's `data.Ag`
-    /// before the centroidal shift).
+    /// `I^c_i S_k` for each velocity index k of a 1-DoF joint i: the momentum
+    /// of joint i's subtree moving at S_k (crba scratch; pinocchio's `data.Ag`
+    /// before the centroidal shift). A free-flyer's entries are not written.
     pub ycrb_columns: Vec<Force>,
-    /// Joint-space mass matrix M(q) (both triangles filled).
+    /// Joint-space mass matrix M(q): both triangles from
+    /// [`crba`](crate::algorithms::crba), the upper one from
+    /// [`crba_upper`](crate::algorithms::crba_upper).
     pub mass_matrix: DMatrix<f64>,
     /// Joint torques from [`rnea`](crate::algorithms::rnea).
     pub tau: DVector<f64>,
@@ -46,6 +48,8 @@ pub struct Data {
     pub jacobian_com: Matrix3xX<f64>,
     /// Mass of each subtree.
     pub subtree_mass: Vec<f64>,
+    /// First mass moment `Σ m_i c_i` of each subtree (world frame).
+    pub subtree_moment: Vec<Vector3<f64>>,
     /// Centroidal momentum matrix A_G (linear rows first, angular about the CoM).
     pub centroidal_matrix: Matrix6xX<f64>,
     /// Centroidal momentum h_G = A_G v.
@@ -77,6 +81,7 @@ impl Data {
             vcom: Vector3::zeros(),
             jacobian_com: Matrix3xX::zeros(nv),
             subtree_mass: vec![0.0; nj],
+            subtree_moment: vec![Vector3::zeros(); nj],
             centroidal_matrix: Matrix6xX::zeros(nv),
             centroidal_momentum: Vector6::zeros(),
             centroidal_drift: Vector6::zeros(),
