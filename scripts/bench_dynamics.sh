@@ -65,5 +65,8 @@ for robot in robots:
 print("fk+frames and joint jacobians: stride's forward kinematics always fills the world joint columns (pinocchio's data.J).")
 print("frame jacobian: after the kinematics (pinocchio: getFrameJacobian after computeJointJacobians).")
 print("dccrba: pinocchio gives A_G and the full dA_G; stride gives A_G (ccrba) and dA_G v (centroidal_momentum_drift), which is what a controller uses.")
-print("crba: pinocchio fills the upper triangle only; stride both.")
+print("crba: the upper triangle of M on both sides (stride crba_upper, pinocchio crba).")
+print("crba, both triangles: stride crba (fills both in one pass); pinocchio crba, then the strictly lower triangle copied from the upper.")
+print("com + J_com: both sides give the CoM and J_com (stride sums subtree masses and first moments only, pinocchio subtree masses and CoMs).")
+print("integrate / difference: free-flyer base on both sides (quaternion exp / log).")
 PY

@@ -112,8 +112,12 @@ pub const CASES: &[Case] = &[
     ("frame jacobian", |b| {
         frame_jacobian(&b.model, &b.data, black_box(b.contact_frame), ReferenceFrame::LocalWorldAligned, &mut b.jac)
     }),
-    // crba(q)
+    // crba(q): the upper triangle of M on both sides
     ("crba", |b| {
+        black_box(crba_upper(&b.model, &mut b.data, black_box(&b.q)));
+    }),
+    // crba(q), then M's strictly lower triangle from the upper one
+    ("crba, both triangles", |b| {
         black_box(crba(&b.model, &mut b.data, black_box(&b.q)));
     }),
     // rnea(q, v, a)

@@ -114,6 +114,11 @@ int main(int argc, char **argv) {
       {"joint jacobians", [&] { keep(pin::computeJointJacobians(model, data, q)); }},
       {"frame jacobian", [&] { pin::getFrameJacobian(model, data, frame, pin::LOCAL_WORLD_ALIGNED, jac); keep(jac); }},
       {"crba", [&] { keep(pin::crba(model, data, q)); }},
+      {"crba, both triangles", [&] {
+         pin::crba(model, data, q);
+         data.M.triangularView<Eigen::StrictlyLower>() = data.M.transpose().triangularView<Eigen::StrictlyLower>();
+         keep(data.M);
+       }},
       {"rnea", [&] { keep(pin::rnea(model, data, q, v, a)); }},
       {"nle", [&] { keep(pin::nonLinearEffects(model, data, q, v)); }},
       {"gravity", [&] { keep(pin::computeGeneralizedGravity(model, data, q)); }},
