@@ -11,9 +11,8 @@ scripts/setup-python.sh
 
 echo "== format and lints"
 cargo fmt --all --check
-for crate in examples/third_party_plugin tests/data/mismatched_plugin; do
-    (cd "$crate" && cargo fmt --check)
-done
+# the crates outside the workspace (the example plug-in, the test plug-ins)
+rustfmt --edition 2024 --check $(git ls-files 'examples/*.rs' 'tests/data/*.rs')
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
 echo "== build"
