@@ -18,8 +18,8 @@ fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
     assert!(out.status.success(), "run failed: {}\n{s}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(s["fell"], false);
     assert!(s["duration_s"].as_f64().unwrap() > 19.99);
-    let v = &s["walk"]["mean_velocity"];
-    assert!((v[0].as_f64().unwrap() - 1.0).abs() <= 0.1, "mean forward velocity {v} over the last 10 s");
+    let forward = s["walk"]["forward_velocity"].as_f64().unwrap();
+    assert!((forward - 1.0).abs() <= 0.1, "mean forward velocity {forward} m/s over the last 10 s");
     assert!(s["walk"]["lateral_drift_m"].as_f64().unwrap() < 0.3, "lateral drift {}", s["walk"]["lateral_drift_m"]);
     // The base stayed up: above the fall height and tilt of the config's [safety].
     assert!(s["faults"].as_array().unwrap().is_empty(), "{}", s["faults"]);
@@ -87,7 +87,8 @@ fn timing_adaptation_recovers_a_push_fixed_timing_does_not() {
 }
 
 /// Over `[t0, t1]` of a run's log: mean yaw rate [rad/s] and mean base
-/// velocity in the heading frame `[forward, sideways]` [m/s].
+/// velocity in the heading frame `[forward, sideways]` [m/s], as the summary's
+/// `walk` figures are computed over its window (for other windows).
 fn heading_velocity(dir: &std::path::Path, t0: f64, t1: f64) -> (f64, [f64; 2]) {
     let (header, rows) = read_csv(&dir.join("telemetry.csv"));
     let col = |n: &str| header.iter().position(|h| h == n).unwrap();
@@ -146,8 +147,11 @@ fn check_case(c: &Case) {
         String::from_utf8_lossy(&out.stderr),
         summary(&dir)
     );
-    let (rate, v) = heading_velocity(&dir, 10.0, 20.0);
-    let got = [v[0], v[1], rate];
+    // The summary's walk figures are over the last 10 s of walking: [10, 20] s.
+    let walk = &summary(&dir)["walk"];
+    let window: Vec<f64> = walk["window_s"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!((window[0] - 10.0).abs() < 0.01 && (window[1] - 20.0).abs() < 0.01, "{}: window {window:?}", c.name);
+    let got = ["forward_velocity", "sideways_velocity", "yaw_rate"].map(|k| walk[k].as_f64().unwrap());
     eprintln!(
         "{}: forward {:.3} m/s, sideways {:.3} m/s, yaw rate {:.3} rad/s (want {:?})",
         c.name, got[0], got[1], got[2], c.want

@@ -462,9 +462,11 @@ def write_index(run: Run, outdir: str, made: list[tuple[str, str]], skipped: lis
         L.append("- phases: " + ", ".join(f"{p['name']} {p['start_s']:.2f}–{p['end_s']:.2f} s" for p in s["phases"]))
     w = s.get("walk")
     if w and w.get("steps"):
-        mv = w.get("mean_velocity") or [None, None]
+        mv = w.get("mean_velocity_world") or [None, None]
         L.append(f"- walk (window {fmt(w['window_s'][0], '', 2)}–{fmt(w['window_s'][1], ' s', 2)}): "
-                 f"{w.get('steps')} steps, mean velocity v_x {fmt(mv[0], ' m/s')}, v_y {fmt(mv[1], ' m/s')}, "
+                 f"{w.get('steps')} steps, heading frame: forward {fmt(w.get('forward_velocity'), ' m/s')}, "
+                 f"sideways {fmt(w.get('sideways_velocity'), ' m/s')}, yaw rate {fmt(w.get('yaw_rate'), ' rad/s')}; "
+                 f"world-frame mean v_x {fmt(mv[0], ' m/s')}, v_y {fmt(mv[1], ' m/s')}; "
                  f"lateral drift {fmt(w.get('lateral_drift_m'), ' m')}")
         sd = w.get("step_duration_s")
         if sd:

@@ -22,11 +22,30 @@ fn phase_name(p: Phase) -> &'static str {
     }
 }
 
+/// The base in the ground plane at one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackPoint {
+    pub t: f64,
+    /// Base position, world x and y [m].
+    pub x: f64,
+    pub y: f64,
+    /// Base yaw [rad], unwrapped (continuous over the run, not folded into ±π).
+    pub yaw: f64,
+    /// Base linear velocity, world x and y [m/s].
+    pub vx: f64,
+    pub vy: f64,
+}
+
+/// Yaw [rad] of the unit quaternion `(x, y, z, w)`: the heading of the body's x axis in the ground plane.
+pub fn yaw_of(x: f64, y: f64, z: f64, w: f64) -> f64 {
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
 /// Accumulated over the telemetry stream (on the consumer thread).
 #[derive(Debug, Clone, Default)]
 pub struct RunStats {
-    /// (t, base x, base y) at every tick.
-    pub track: Vec<(f64, f64, f64)>,
+    /// The base at every tick.
+    pub track: Vec<TrackPoint>,
     pub phases: Vec<PhaseSpan>,
     /// Times at which the step counter advanced.
     pub step_times: Vec<f64>,
@@ -57,8 +76,16 @@ impl Spread {
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct WalkSummary {
     pub window_s: [f64; 2],
-    /// Mean base velocity `[v_x, v_y]` (world) = displacement / time over the window.
-    pub mean_velocity: [f64; 2],
+    /// Mean base velocity along the base's heading (its yaw, tick by tick) [m/s]: what a walk
+    /// command's `v_x` asks for, also while turning.
+    pub forward_velocity: f64,
+    /// Mean base velocity to the left of the base's heading [m/s] (a command's `v_y`).
+    pub sideways_velocity: f64,
+    /// Mean yaw rate of the base = yaw change (unwrapped) / time over the window [rad/s].
+    pub yaw_rate: f64,
+    /// Mean base velocity `[v_x, v_y]` in world axes = displacement / time over the window [m/s]
+    /// (on a curved path, the chord: not the speed walked).
+    pub mean_velocity_world: [f64; 2],
     /// Largest lateral (world y) excursion from the window's start.
     pub lateral_drift_m: f64,
     pub steps: usize,
@@ -79,7 +106,16 @@ pub struct PushSummary {
 
 impl RunStats {
     pub fn record(&mut self, s: &TelemetrySample) {
-        self.track.push((s.time, s.q[0], s.q[1]));
+        let raw = yaw_of(s.q[3], s.q[4], s.q[5], s.q[6]);
+        let yaw = match self.track.last() {
+            // Unwrap: the step from the previous yaw, folded into [−π, π).
+            Some(p) => {
+                p.yaw + (raw - p.yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+            }
+            None => raw,
+        };
+        let v = crate::run::log::base_world_velocity(&s.q, &s.v);
+        self.track.push(TrackPoint { t: s.time, x: s.q[0], y: s.q[1], yaw, vx: v[0], vy: v[1] });
         let name = phase_name(s.phase);
         match self.phases.last_mut() {
             Some(p) if p.name == name => p.end_s = s.time,
@@ -97,15 +133,26 @@ impl RunStats {
         let walk = self.phases.iter().rev().find(|p| p.name == "walk")?;
         let start = (walk.end_s - window).max(walk.start_s);
         let end = walk.end_s;
-        let in_window: Vec<&(f64, f64, f64)> = self.track.iter().filter(|(t, _, _)| *t >= start && *t <= end).collect();
+        let in_window: Vec<&TrackPoint> = self.track.iter().filter(|p| p.t >= start && p.t <= end).collect();
         let (first, last) = (in_window.first()?, in_window.last()?);
-        let dt = (last.0 - first.0).max(1e-9);
-        let lateral = in_window.iter().map(|(_, _, y)| (y - first.2).abs()).fold(0.0, f64::max);
+        let dt = (last.t - first.t).max(1e-9);
+        let lateral = in_window.iter().map(|p| (p.y - first.y).abs()).fold(0.0, f64::max);
+        // Each tick's world velocity turned into the base's heading frame, averaged over the ticks.
+        let n = in_window.len() as f64;
+        let (mut forward, mut sideways) = (0.0, 0.0);
+        for p in &in_window {
+            let (s, c) = p.yaw.sin_cos();
+            forward += (c * p.vx + s * p.vy) / n;
+            sideways += (-s * p.vx + c * p.vy) / n;
+        }
         let durations: Vec<[f64; 2]> = self.step_times.windows(2).map(|w| [w[1], w[1] - w[0]]).collect();
         let in_walk: Vec<f64> = durations.iter().filter(|d| d[0] >= start && d[0] <= end).map(|d| d[1]).collect();
         Some(WalkSummary {
-            window_s: [first.0, last.0],
-            mean_velocity: [(last.1 - first.1) / dt, (last.2 - first.2) / dt],
+            window_s: [first.t, last.t],
+            forward_velocity: forward,
+            sideways_velocity: sideways,
+            yaw_rate: (last.yaw - first.yaw) / dt,
+            mean_velocity_world: [(last.x - first.x) / dt, (last.y - first.y) / dt],
             lateral_drift_m: lateral,
             steps: self.step_times.len(),
             step_duration_s: Spread::of(&in_walk),
@@ -132,5 +179,66 @@ impl RunStats {
                 }
             })
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A sample of a base at `(x, y)` with yaw `yaw`, moving at `v_b` (base frame), at time `t`.
+    fn sample(t: f64, x: f64, y: f64, yaw: f64, v_b: [f64; 2], phase: Phase, steps: u64) -> TelemetrySample {
+        let mut s = TelemetrySample::sized(7, 6, 0, 0, 0);
+        let (sh, ch) = (yaw / 2.0).sin_cos();
+        s.q.copy_from_slice(&[x, y, 0.8, 0.0, 0.0, sh, ch]);
+        s.v[0] = v_b[0];
+        s.v[1] = v_b[1];
+        s.time = t;
+        s.phase = phase;
+        s.steps = steps;
+        s
+    }
+
+    /// Walking a circle at 0.8 m/s forwards while turning at 0.4 rad/s (radius 2 m), for 20 s at
+    /// 1 kHz: more than a full turn, so the yaw wraps past ±π. The world-frame chord over the last
+    /// 10 s is far from the speed walked; the heading-frame figures are the command.
+    #[test]
+    fn turning_at_0_8_m_s_and_0_4_rad_s_reports_the_heading_frame_velocity() {
+        let (speed, rate, radius) = (0.8, 0.4, 2.0);
+        let mut stats = RunStats::default();
+        for k in 0..=20_000 {
+            let t = k as f64 * 1e-3;
+            let yaw = rate * t;
+            let (x, y) = (radius * yaw.sin(), radius * (1.0 - yaw.cos()));
+            let wrapped = (yaw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+            stats.record(&sample(t, x, y, wrapped, [speed, 0.0], Phase::Walk, (t / 0.25) as u64));
+        }
+        let w = stats.walk(10.0).unwrap();
+        assert!((w.window_s[0] - 10.0).abs() < 1e-9 && (w.window_s[1] - 20.0).abs() < 1e-9, "{:?}", w.window_s);
+        assert!((w.forward_velocity - 0.8).abs() < 1e-6, "forward {}", w.forward_velocity);
+        assert!(w.sideways_velocity.abs() < 1e-6, "sideways {}", w.sideways_velocity);
+        assert!((w.yaw_rate - 0.4).abs() < 1e-6, "yaw rate {}", w.yaw_rate);
+        // The chord from t = 10 s to 20 s, as the old world-frame figure had it.
+        let chord = |t: f64| (radius * (rate * t).sin(), radius * (1.0 - (rate * t).cos()));
+        let ((x0, y0), (x1, y1)) = (chord(10.0), chord(20.0));
+        let want = [(x1 - x0) / 10.0, (y1 - y0) / 10.0];
+        assert!((w.mean_velocity_world[0] - want[0]).abs() < 1e-9, "{:?} vs {want:?}", w.mean_velocity_world);
+        assert!((w.mean_velocity_world[1] - want[1]).abs() < 1e-9, "{:?} vs {want:?}", w.mean_velocity_world);
+        let chord_speed = w.mean_velocity_world[0].hypot(w.mean_velocity_world[1]);
+        assert!(chord_speed < 0.4, "the world-frame chord ({chord_speed} m/s) is not the 0.8 m/s walked");
+    }
+
+    /// A base facing world −y walks to its left, world +x: sideways +0.3 m/s in the heading frame.
+    #[test]
+    fn sideways_walking_is_sideways_in_the_heading_frame() {
+        let mut stats = RunStats::default();
+        let yaw = -std::f64::consts::FRAC_PI_2;
+        for k in 0..=1000 {
+            let t = k as f64 * 1e-2;
+            stats.record(&sample(t, 0.3 * t, 0.0, yaw, [0.0, 0.3], Phase::Walk, 0));
+        }
+        let w = stats.walk(10.0).unwrap();
+        assert!(w.forward_velocity.abs() < 1e-9 && (w.sideways_velocity - 0.3).abs() < 1e-9, "{w:?}");
+        assert!(w.yaw_rate.abs() < 1e-9 && (w.mean_velocity_world[0] - 0.3).abs() < 1e-9, "{w:?}");
     }
 }

@@ -110,7 +110,8 @@ def write_walk_run(d, n=20000, fall=True):
                    {"at_s": 6.0, "force_n": [-80.0, 0.0, 0.0], "duration_s": 0.1, "impulse_ns": 8.0, "recovered": False}],
         "stages": stage_stats(WALK_STAGES, rng),
         "tick_us": {"p50": 50.0, "p99": 120.0, "max": 400.0, "mean": 55.0},
-        "walk": {"steps": len(step_ends), "mean_velocity": [0.45, 0.0], "lateral_drift_m": 0.03,
+        "walk": {"steps": len(step_ends), "forward_velocity": 0.45, "sideways_velocity": 0.0, "yaw_rate": 0.0,
+                 "mean_velocity_world": [0.45, 0.0], "lateral_drift_m": 0.03,
                  "window_s": [1.5, float(t[-1])],
                  "step_duration_s": {"min": 0.25, "mean": 0.25, "max": 0.25},
                  "step_durations": [[float(b), float(b - a)] for a, b in zip(step_ends[:-1], step_ends[1:])]},
@@ -169,6 +170,9 @@ def test_walking_run_makes_every_figure_fast(tmp_path):
     for f in FIGURES:
         assert f"]({f})" in index
     assert "FELL" in index and "| 6.00 |" in index and "**no**" in index  # fall + unrecovered push listed
+    # The walk line reports the summary's heading-frame figures, and the world-frame mean by that name.
+    assert "forward 0.450 m/s, sideways 0.000 m/s, yaw rate 0.000 rad/s" in index, index
+    assert "world-frame mean v_x 0.450 m/s" in index, index
     assert elapsed < 15, f"20k-row report took {elapsed:.1f} s"
 
 
