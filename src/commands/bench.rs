@@ -9,6 +9,8 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use stride_core::config::load_run_config;
+use stride_core::robot::Robot;
+use stride_core::scheduler::robot_dir;
 
 pub struct PushBenchOptions {
     pub config: PathBuf,
@@ -61,12 +63,12 @@ impl Direction {
         }
     }
 
-    /// Unit force in the world frame for a step walking towards `step.yaw` on the left
-    /// (`left_stance`) or right foot, turned by `yaw_offset` [rad].
+    /// Unit force in the world frame for a step walking towards `step.yaw` with its stance
+    /// contacts on the walker's left (`step.stance_side` > 0) or right, turned by `yaw_offset` [rad].
     fn unit(self, step: &Touchdown, yaw_offset: f64) -> [f64; 3] {
         let (s, c) = (step.yaw + yaw_offset).sin_cos();
         let left = [-s, c, 0.0];
-        let towards = if step.left_stance { 1.0 } else { -1.0 };
+        let towards = step.stance_side.signum();
         match self {
             Direction::Sagittal => [c, s, 0.0],
             Direction::TowardsStance => left.map(|x| towards * x),
@@ -121,12 +123,30 @@ impl Row {
 }
 
 /// The step that is pushed, found in the unpushed reference run's telemetry.
-#[derive(Clone, Copy)]
+#[derive(Clone, Debug, PartialEq)]
 struct Touchdown {
     time: f64,
-    left_stance: bool,
+    /// The robot's contacts in stance at the touchdown (the pushed step's stance foot).
+    stance: Vec<String>,
+    /// Sideways position of the stance contacts (their mean) from the CoM at the touchdown, along
+    /// the heading's left [m]: > 0 when the stance foot is on the walker's left.
+    stance_side: f64,
     /// Walking direction before the touchdown [rad].
     yaw: f64,
+}
+
+/// Below this sideways distance [m] between the stance contacts and the CoM, "towards" and "away
+/// from" the stance foot mean nothing (a contact under the CoM, a symmetric double support).
+const MIN_STANCE_SIDE: f64 = 0.01;
+
+/// The contact names of the config's robot (`robot.toml`), with `overrides` applied to the config.
+fn contact_names(config: &Path, overrides: &[String]) -> Result<Vec<String>, Failure> {
+    let loaded = load_run_config(config, overrides).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let robot = Robot::load(&robot_dir(&loaded)).map_err(|e| Failure::BadInput(e.to_string()))?;
+    if robot.contacts.is_empty() {
+        return Err(Failure::BadInput(format!("robot {} has no contacts: nothing takes steps", robot.name)));
+    }
+    Ok(robot.contacts.iter().map(|c| c.name.clone()).collect())
 }
 
 /// Index of the planner stage in the config (for `--set stages[i].params.adapt_timing`).
@@ -141,16 +161,25 @@ fn planner_index(config: &Path) -> Result<usize, Failure> {
 }
 
 /// The first touchdown at or after `at` in a run's `telemetry.csv`: the tick where the planner's
-/// `steps` counter moves on, with the stance foot (`left_foot_stance`) there. The heading is the
-/// direction the CoM travelled over the gait cycle (two steps) before it: the base's own yaw
-/// wobbles with every swing.
-fn first_touchdown(telemetry: &Path, at: f64) -> Result<Touchdown, Failure> {
+/// `steps` counter moves on, with the robot's `contacts` in stance there (their `<name>_stance`
+/// columns) and where those are sideways of the CoM (`<name>_pos_x`, `<name>_pos_y`). The heading
+/// is the direction the CoM travelled over the gait cycle (two steps) before it: the base's own
+/// yaw wobbles with every swing.
+fn first_touchdown(telemetry: &Path, at: f64, contacts: &[String]) -> Result<Touchdown, Failure> {
     let bad = |e: &dyn std::fmt::Display| Failure::Failed(format!("{}: {e}", telemetry.display()));
     let mut reader = csv::Reader::from_path(telemetry).map_err(|e| bad(&e))?;
     let header = reader.headers().map_err(|e| bad(&e))?.clone();
-    let column = |name: &str| header.iter().position(|c| c == name).ok_or_else(|| bad(&format!("no `{name}` column")));
-    let cols: Vec<usize> =
-        ["t", "steps", "left_foot_stance", "com_x", "com_y"].map(column).into_iter().collect::<Result<_, _>>()?;
+    let column = |name: &str| {
+        header
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| bad(&format!("no `{name}` column for the robot's contacts")))
+    };
+    let mut names: Vec<String> = ["t", "steps", "com_x", "com_y"].map(str::to_string).into();
+    for c in contacts {
+        names.extend([format!("{c}_stance"), format!("{c}_pos_x"), format!("{c}_pos_y")]);
+    }
+    let cols: Vec<usize> = names.iter().map(|n| column(n)).collect::<Result<_, _>>()?;
     let mut last_steps = None;
     // CoM at the last two touchdowns, oldest first.
     let mut earlier: [Option<[f64; 2]>; 2] = [None, None];
@@ -158,12 +187,25 @@ fn first_touchdown(telemetry: &Path, at: f64) -> Result<Touchdown, Failure> {
         let record = record.map_err(|e| bad(&e))?;
         let v: Vec<f64> =
             cols.iter().map(|&i| record.get(i).and_then(|x| x.parse().ok()).unwrap_or(f64::NAN)).collect();
-        let (t, steps, com) = (v[0], v[1], [v[3], v[4]]);
+        let (t, steps, com) = (v[0], v[1], [v[2], v[3]]);
         if last_steps.is_some_and(|l| steps > l) {
             if t >= at {
                 let Some(from) = earlier[0] else { return Err(bad(&format!("fewer than two steps before {t} s"))) };
                 let yaw = (com[1] - from[1]).atan2(com[0] - from[0]);
-                return Ok(Touchdown { time: t, left_stance: v[2] > 0.5, yaw });
+                let in_stance: Vec<usize> = (0..contacts.len()).filter(|&k| v[4 + 3 * k] > 0.5).collect();
+                if in_stance.is_empty() {
+                    return Err(bad(&format!("no contact of {contacts:?} is in stance at the touchdown at {t} s")));
+                }
+                // The stance contacts' mean position from the CoM, along the heading's left.
+                let (s, c) = yaw.sin_cos();
+                let side =
+                    in_stance.iter().map(|&k| -s * (v[5 + 3 * k] - com[0]) + c * (v[6 + 3 * k] - com[1])).sum::<f64>()
+                        / in_stance.len() as f64;
+                if !side.is_finite() {
+                    return Err(bad(&format!("no contact position at the touchdown at {t} s")));
+                }
+                let stance = in_stance.iter().map(|&k| contacts[k].clone()).collect();
+                return Ok(Touchdown { time: t, stance, stance_side: side, yaw });
             }
             earlier = [earlier[1], Some(com)];
         }
@@ -182,11 +224,6 @@ fn recovers(
     duration: f64,
     dir: &Path,
 ) -> Result<bool, Failure> {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .map_err(|e| Failure::Failed(e.to_string()))?
-        .local_addr()
-        .map_err(|e| Failure::Failed(e.to_string()))?
-        .port();
     let push = format!(
         "scenario.push=[{{ at_s = {at}, force_n = [{}, {}, {}], duration_s = {} }}]",
         force[0], force[1], force[2], o.duration_s
@@ -199,12 +236,8 @@ fn recovers(
         .args(["--set", &push])
         .args(o.overrides.iter().flat_map(|kv| ["--set", kv.as_str()]))
         .args(["--set", &format!("stages[{planner}].params.adapt_timing={adapt}")])
-        .args([
-            "--set",
-            &format!("transport.listen=[\"tcp/127.0.0.1:{port}\"]"),
-            "--set",
-            &format!("bridge.id=\"push-bench-{port}\""),
-        ])
+        // Trials run side by side: each on a free loopback port (and so an id of its own).
+        .args(["--set", "transport.listen=[\"tcp/127.0.0.1:0\"]"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .status()
@@ -218,13 +251,18 @@ fn recovers(
 
 /// The unpushed walk of one timing (`adapt`): whether it survives every trial's window, and the
 /// step the trials push. Its folder is `<out>/reference-<adapt>`, removed after use.
-fn reference(o: &PushBenchOptions, planner: usize, adapt: bool) -> Result<(bool, Touchdown), Failure> {
+fn reference(
+    o: &PushBenchOptions,
+    planner: usize,
+    adapt: bool,
+    contacts: &[String],
+) -> Result<(bool, Touchdown), Failure> {
     // Long enough for the latest push: a step (at most 0.5 s) to reach the touchdown, then the offset.
     let last_offset = o.offsets.iter().copied().fold(0.0, f64::max);
     let duration = o.at_s + 0.5 + last_offset + o.duration_s + o.settle_s;
     let dir = o.out.join(format!("reference-{adapt}"));
     let survives = recovers(o, planner, adapt, [0.0; 3], o.at_s, duration, &dir);
-    let step = first_touchdown(&dir.join("telemetry.csv"), o.at_s);
+    let step = first_touchdown(&dir.join("telemetry.csv"), o.at_s, contacts);
     let _ = std::fs::remove_dir_all(&dir);
     Ok((survives?, step?))
 }
@@ -312,30 +350,42 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
         return Err(Failure::BadInput(format!("--offsets are times after a touchdown, ≥ 0 s (got {:?})", o.offsets)));
     }
     let planner = planner_index(&o.config)?;
+    let contacts = contact_names(&o.config, &o.overrides)?;
     std::fs::create_dir_all(&o.out).map_err(|e| Failure::Failed(e.to_string()))?;
     // Rows and references are independent lockstep runs: the results do not depend on how many run at once.
-    let references =
-        parallel(2, o.jobs, |i| reference(&o, planner, i == 0)).into_iter().collect::<Result<Vec<_>, _>>()?;
+    let references = parallel(2, o.jobs, |i| reference(&o, planner, i == 0, &contacts))
+        .into_iter()
+        .collect::<Result<Vec<_>, _>>()?;
     for (adapt, (survives, step)) in [true, false].iter().zip(&references) {
         eprintln!(
-            "adapt_timing {adapt:>5}: pushed step begins at {:.3} s on the {} foot, heading {:.3} rad; the unpushed walk {}",
+            "adapt_timing {adapt:>5}: pushed step begins at {:.3} s in stance on {} ({:.3} m to the {} of the CoM), heading {:.3} rad; the unpushed walk {}",
             step.time,
-            if step.left_stance { "left" } else { "right" },
+            step.stance.join(" and "),
+            step.stance_side.abs(),
+            if step.stance_side > 0.0 { "left" } else { "right" },
             step.yaw,
             if *survives { "survives" } else { "falls" }
         );
+        if step.stance_side.abs() < MIN_STANCE_SIDE {
+            return Err(Failure::Failed(format!(
+                "the pushed step's stance contacts ({}) are {:.3} m sideways of the CoM: towards and away from the stance foot are undefined",
+                step.stance.join(", "),
+                step.stance_side
+            )));
+        }
     }
     let mut rows = Vec::new();
     for direction in Direction::ALL {
         for &offset in &o.offsets {
             for (adapt, reference) in [true, false].into_iter().zip(&references) {
-                rows.push((direction, offset, adapt, *reference));
+                rows.push((direction, offset, adapt, reference));
             }
         }
     }
     // One job per sweep, row-major, so that the workers share out the variants of a row too.
     let sweeps = parallel(rows.len() * o.variants, o.jobs, |i| {
         let (direction, offset, adapt, (survives, step)) = rows[i / o.variants];
+        let survives = *survives;
         let (yaw_offset, time_offset) = PERTURBATIONS[i % o.variants];
         if !survives {
             return Ok(Sweep { max_force: 0.0, at_limit: false, trials: 0 });
@@ -344,7 +394,7 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
             &o,
             planner,
             adapt,
-            direction.unit(&step, yaw_offset),
+            direction.unit(step, yaw_offset),
             step.time + offset + time_offset,
             &format!("sweep{i:03}"),
         )?;
@@ -363,7 +413,7 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
         .iter()
         .zip(sweeps.chunks(o.variants))
         .map(|(&(direction, offset, adapt, (survives, step)), sw)| {
-            Row::new(direction, adapt, offset, step.time + offset, survives, sw, o.duration_s)
+            Row::new(direction, adapt, offset, step.time + offset, *survives, sw, o.duration_s)
         })
         .collect();
     let table = report(&rows);
@@ -449,7 +499,7 @@ mod tests {
 
     #[test]
     fn perturbed_pushes_turn_the_unit_force_about_z() {
-        let step = Touchdown { time: 6.0, left_stance: false, yaw: 0.3 };
+        let step = Touchdown { time: 6.0, stance: vec!["right_foot".into()], stance_side: -0.1, yaw: 0.3 };
         for direction in Direction::ALL {
             let (u0, u1) = (direction.unit(&step, 0.0), direction.unit(&step, PERTURBATIONS[1].0));
             let dot: f64 = (0..3).map(|i| u0[i] * u1[i]).sum();
@@ -460,5 +510,107 @@ mod tests {
         let away = Direction::AwayFromStance.unit(&step, 0.0);
         assert!((away[0] + 0.3f64.sin()).abs() < 1e-12 && (away[1] - 0.3f64.cos()).abs() < 1e-12, "{away:?}");
         assert_eq!(PERTURBATIONS[0], (0.0, 0.0), "one sweep is the unperturbed one");
+    }
+
+    /// The point-foot biped with its contacts renamed (`port_paw`, `starboard_paw`: no `left_foot`
+    /// anywhere), loaded from a copy of its `robot.toml` in `dir`.
+    fn renamed_biped(dir: &Path) -> Robot {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/point_foot");
+        let text = std::fs::read_to_string(src.join("robot.toml")).unwrap();
+        let text = text
+            .replace("name = \"left_foot\"", "name = \"port_paw\"")
+            .replace("name = \"right_foot\"", "name = \"starboard_paw\"")
+            .replace("urdf = \"robot.urdf\"", &format!("urdf = {:?}", src.join("robot.urdf").display().to_string()))
+            .replace("scene = \"scene.xml\"", &format!("scene = {:?}", src.join("scene.xml").display().to_string()));
+        std::fs::create_dir_all(dir).unwrap();
+        std::fs::write(dir.join("robot.toml"), text).unwrap();
+        Robot::load(dir).unwrap()
+    }
+
+    /// A telemetry log with the run's own columns for `robot`, walking along `yaw` at 1 m/s: a
+    /// step every 0.25 s, stance alternating between the first two contacts (or the only one), each
+    /// contact `±0.1 m` sideways of the CoM, the first on the walker's left.
+    fn walk_log(robot: &Robot, yaw: f64, path: &Path) {
+        let names: Vec<String> = robot.contacts.iter().map(|c| c.name.clone()).collect();
+        let header = crate::run::log::channels(robot, &["dynamics".to_string()]).csv;
+        let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+        let (s, c) = yaw.sin_cos();
+        let mut text = header.join(",") + "\n";
+        for k in 0..8000 {
+            let t = k as f64 * 1e-3;
+            let step = (t / 0.25).floor();
+            let mut row = vec![0.0; header.len()];
+            row[col("t")] = t;
+            row[col("steps")] = step;
+            let com = [c * t, s * t];
+            row[col("com_x")] = com[0];
+            row[col("com_y")] = com[1];
+            for (i, name) in names.iter().enumerate() {
+                let side = if i == 0 { 0.1 } else { -0.1 };
+                let stance = names.len() == 1 || (step as usize + i).is_multiple_of(2);
+                row[col(&format!("{name}_stance"))] = if stance { 1.0 } else { 0.0 };
+                row[col(&format!("{name}_pos_x"))] = com[0] - s * side;
+                row[col(&format!("{name}_pos_y"))] = com[1] + c * side;
+            }
+            text += &row.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(",");
+            text += "\n";
+        }
+        std::fs::write(path, text).unwrap();
+    }
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("stride-bench-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// The pushed step's stance contact and its side come from the robot's own contacts and
+    /// their positions, whatever they are called and whichever way the robot walks.
+    #[test]
+    fn the_stance_contact_of_the_pushed_step_comes_from_the_robots_contacts() {
+        let dir = scratch("renamed");
+        let robot = renamed_biped(&dir.join("robot"));
+        let names: Vec<String> = robot.contacts.iter().map(|c| c.name.clone()).collect();
+        assert_eq!(names, ["port_paw", "starboard_paw"]);
+        for yaw in [0.0, 2.5, -1.2] {
+            let log = dir.join("telemetry.csv");
+            walk_log(&robot, yaw, &log);
+            // Steps at 0.25 s intervals: the first at or after 6.0 s is step 24 (even: port_paw in stance).
+            let step = first_touchdown(&log, 6.0, &names).unwrap();
+            assert!((step.time - 6.0).abs() < 1e-9, "{step:?}");
+            assert_eq!(step.stance, ["port_paw"]);
+            assert!((step.stance_side - 0.1).abs() < 1e-9, "{step:?}");
+            assert!((step.yaw - yaw).abs() < 1e-9, "{step:?}");
+            // Towards the stance foot is to the walker's left here; away, to the right.
+            let towards = Direction::TowardsStance.unit(&step, 0.0);
+            assert!((towards[0] + yaw.sin()).abs() < 1e-12 && (towards[1] - yaw.cos()).abs() < 1e-12);
+            let step = first_touchdown(&log, 6.1, &names).unwrap();
+            assert!((step.time - 6.25).abs() < 1e-9, "{step:?}");
+            assert_eq!(step.stance, ["starboard_paw"]);
+            assert!((step.stance_side + 0.1).abs() < 1e-9, "{step:?}");
+            let away = Direction::AwayFromStance.unit(&step, 0.0);
+            assert!((away[0] + yaw.sin()).abs() < 1e-12 && (away[1] - yaw.cos()).abs() < 1e-12);
+        }
+        // A contact the log does not have is a clear error, not a wrong answer.
+        let e = first_touchdown(&dir.join("telemetry.csv"), 6.0, &["left_foot".to_string()]);
+        assert!(matches!(&e, Err(Failure::Failed(m)) if m.contains("`left_foot_stance`")), "{e:?}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// The third-party hopper (one contact, `foot`): its log's columns are the robot's, and its
+    /// stance contact is found by name.
+    #[test]
+    fn a_third_party_robots_contact_is_found_in_its_log() {
+        let dir = scratch("hopper");
+        let robot = Robot::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/third_party")).unwrap();
+        let names: Vec<String> = robot.contacts.iter().map(|c| c.name.clone()).collect();
+        assert_eq!(names, ["foot"]);
+        let log = dir.join("telemetry.csv");
+        walk_log(&robot, 0.7, &log);
+        let step = first_touchdown(&log, 3.0, &names).unwrap();
+        assert_eq!(step.stance, ["foot"]);
+        assert!((step.time - 3.0).abs() < 1e-9 && (step.stance_side - 0.1).abs() < 1e-9, "{step:?}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
