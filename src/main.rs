@@ -50,16 +50,17 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
-    /// Live view of a running controller's telemetry (tick rate, latency per stage, base state, contacts, safe mode, faults).
+    /// Live view of a running controller's telemetry (tick rate, latency per stage, base state, contacts, safe mode, faults),
+    /// or the live runs on this machine (--list).
     Monitor {
-        /// Robot instance id (the robot's name unless the run set bridge.id).
-        #[arg(long, default_value = "point_foot")]
-        robot: String,
-        /// zenoh endpoint of the controller.
-        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
-        connect: String,
-        #[arg(long, default_value = "stride")]
-        key_prefix: String,
+        /// List the live runs of this machine's run registry (id, endpoint, pid, config, run folder) and exit.
+        #[arg(long, conflicts_with_all = ["robot", "connect", "once"])]
+        list: bool,
+        /// With --list: as JSON.
+        #[arg(long, requires = "list")]
+        json: bool,
+        #[command(flatten)]
+        address: AddressArgs,
         /// Print one snapshot after --window seconds and exit.
         #[arg(long)]
         once: bool,
@@ -75,12 +76,8 @@ enum Command {
         vx: f64,
         vy: f64,
         yaw_rate: f64,
-        #[arg(long, default_value = "point_foot")]
-        robot: String,
-        #[arg(long, default_value = "tcp/127.0.0.1:7447")]
-        connect: String,
-        #[arg(long, default_value = "stride")]
-        key_prefix: String,
+        #[command(flatten)]
+        address: AddressArgs,
         /// Keep sending for this many seconds (commands older than 0.5 s are dropped).
         #[arg(long = "for", default_value_t = 1.0)]
         hold: f64,
@@ -94,6 +91,27 @@ enum Command {
         #[arg(long = "path")]
         paths: Vec<std::path::PathBuf>,
     },
+}
+
+/// Which run a monitor or a command talks to.
+#[derive(clap::Args)]
+struct AddressArgs {
+    /// Robot instance id (`stride monitor --list` shows them): found in this machine's run registry, or at --connect.
+    /// Default: the only live run.
+    #[arg(long)]
+    robot: Option<String>,
+    /// zenoh endpoint of the controller (a run on another host, or one not in the registry).
+    #[arg(long)]
+    connect: Option<String>,
+    /// First key segment (default: the run's, else "stride").
+    #[arg(long)]
+    key_prefix: Option<String>,
+}
+
+impl From<AddressArgs> for commands::monitor::Address {
+    fn from(a: AddressArgs) -> Self {
+        commands::monitor::Address { robot: a.robot, connect: a.connect, key_prefix: a.key_prefix }
+    }
 }
 
 #[derive(Subcommand)]
@@ -177,22 +195,19 @@ fn main() -> ExitCode {
                 variants,
             })
         }
-        Command::Monitor { robot, connect, key_prefix, once, window, timeout } => {
+        Command::Monitor { list: true, json, .. } => commands::monitor::list(json),
+        Command::Monitor { list: false, address, once, window, timeout, .. } => {
             commands::monitor::monitor(commands::monitor::MonitorOptions {
-                robot,
-                connect,
-                key_prefix,
+                address: address.into(),
                 once,
                 window: std::time::Duration::from_secs_f64(window.max(0.0)),
                 timeout: std::time::Duration::from_secs_f64(timeout.max(0.1)),
             })
         }
-        Command::CmdVel { vx, vy, yaw_rate, robot, connect, key_prefix, hold } => {
+        Command::CmdVel { vx, vy, yaw_rate, address, hold } => {
             commands::monitor::cmd_vel(commands::monitor::CmdVelOptions {
                 velocity: [vx, vy, yaw_rate],
-                robot,
-                connect,
-                key_prefix,
+                address: address.into(),
                 hold: std::time::Duration::from_secs_f64(hold.max(0.0)),
             })
         }

@@ -11,11 +11,8 @@ import argparse
 import concurrent.futures as cf
 import json
 import os
-import socket
 import subprocess
 import tempfile
-
-import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 # name: (extra --set values, want [forward, sideways, yaw rate], tolerances)
@@ -35,28 +32,16 @@ PUSHES = {f"push_{axis}_{at}": ([f"scenario.push=[{{ at_s = {at}, force_n = {for
           for at in (6.0, 6.09, 6.18) for axis, force in (("x30", "[30.0, 0.0, 0.0]"), ("y30", "[0.0, 30.0, 0.0]"))}
 
 
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def heading_velocity(csv, t0=10.0, t1=20.0):
-    """Mean [forward, sideways] in the base's yaw frame and the yaw rate over [t0, t1]."""
-    d = np.genfromtxt(csv, delimiter=",", names=True)
-    x, y, z, w = d["base_qx"], d["base_qy"], d["base_qz"], d["base_qw"]
-    yaw = np.unwrap(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-    i = np.where((d["t"] >= t0) & (d["t"] <= t1))[0]
-    rate = (yaw[i[-1]] - yaw[i[0]]) / (d["t"][i[-1]] - d["t"][i[0]])
-    c, s = np.cos(yaw[i]), np.sin(yaw[i])
-    vx, vy = d["base_vx"][i], d["base_vy"][i]
-    return float(np.mean(c * vx + s * vy)), float(np.mean(-s * vx + c * vy)), float(rate)
+def heading_velocity(summary):
+    """The summary's heading-frame [forward, sideways] velocity and yaw rate over the last 10 s of walking (10-20 s)."""
+    w = summary["walk"]
+    return w["forward_velocity"], w["sideways_velocity"], w["yaw_rate"]
 
 
 def run(name, extra, overrides, out):
-    port = free_port()
+    # Each run listens on a free loopback port under an id of its own (the default transport).
     args = [os.path.join(ROOT, "target/release/stride"), "run", "configs/point_foot_walk.toml", "--quiet", "--out", out,
-            "--set", f'transport.listen=["tcp/127.0.0.1:{port}"]', "--set", f'bridge.id="suite-{port}"']
+            "--set", 'transport.listen=["tcp/127.0.0.1:0"]']
     for kv in overrides + extra:
         args += ["--set", kv]
     status = subprocess.run(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode
@@ -83,7 +68,7 @@ def main():
             line = f"{n:12s} " + ("fell at %.2f s" % s["fall_time_s"] if s["fell"] else "up")
             ok = status == 0 and not s["fell"]
             if ok and want is not None:
-                got = heading_velocity(os.path.join(tmp, n, "telemetry.csv"))
+                got = heading_velocity(s)
                 tracked = all(abs(g - w) <= t for g, w, t in zip(got, want, tol))
                 ok = ok and tracked
                 line += f"  forward {got[0]:+.3f} sideways {got[1]:+.3f} yaw rate {got[2]:+.3f}" + ("" if tracked else f"  (want {want} ± {tol})")

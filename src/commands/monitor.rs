@@ -1,14 +1,200 @@
 //! `stride monitor`: a live view of a running controller's telemetry over
-//! zenoh, from this machine or another (`--connect`), and `stride cmd-vel`:
-//! send it a velocity command.
+//! zenoh, from this machine or another (`--connect`), `stride monitor --list`:
+//! the live runs on this machine, and `stride cmd-vel`: send one a velocity
+//! command.
+//!
+//! A run is found ([`resolve`]) through the run registry (`crate::run::registry`)
+//! by its robot id, or as the only live run; with `--connect`, by asking the
+//! controllers there for their liveliness tokens (`<prefix>/*/alive/controller`).
 
 use crate::Failure;
+use crate::run::registry::{self, RunEntry};
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
 use stride_core::config::run::TransportConfig;
 use stride_core::wire::{Telemetry, VelocityCommand};
-use stride_zenoh::zenoh::Wait;
+use stride_zenoh::zenoh::{Session, Wait};
 use stride_zenoh::{Keys, TelemetrySubscriber, TransportError, open_session};
+
+/// The key prefix when neither the command line nor the registry gives one.
+const DEFAULT_PREFIX: &str = "stride";
+
+/// How a command names the run it talks to; each part may be left out.
+#[derive(Debug, Clone, Default)]
+pub struct Address {
+    /// Robot instance id (`bridge.id`, or `<robot>-<pid>` for a run on a free port).
+    pub robot: Option<String>,
+    /// zenoh endpoint of the controller.
+    pub connect: Option<String>,
+    pub key_prefix: Option<String>,
+}
+
+/// A run found: its id and prefix, and a session connected to it.
+pub struct Target {
+    pub id: String,
+    pub key_prefix: String,
+    pub connect: String,
+    pub session: Session,
+}
+
+fn open_client(connect: &str, key_prefix: &str) -> Result<Session, Failure> {
+    open_session(&client_transport(connect, key_prefix))
+        .map_err(|e| Failure::BadInput(format!("cannot open a zenoh session to {connect}: {e}")))
+}
+
+fn ids(runs: &[RunEntry]) -> String {
+    runs.iter().map(|r| format!("{} ({})", r.id, r.endpoints.join(", "))).collect::<Vec<_>>().join("; ")
+}
+
+/// The run `a` names. Without `--connect`, from the registry: the run with that id, or the only
+/// live run. With `--connect`, the controller of that id there, or the only one answering.
+pub fn resolve(a: &Address) -> Result<Target, Failure> {
+    if let Some(connect) = &a.connect {
+        let key_prefix = a.key_prefix.clone().unwrap_or_else(|| DEFAULT_PREFIX.into());
+        let session = open_client(connect, &key_prefix)?;
+        let id = match &a.robot {
+            Some(id) => id.clone(),
+            None => {
+                let found = controllers_at(&session, &key_prefix, Duration::from_secs(3));
+                match found.as_slice() {
+                    [one] => one.clone(),
+                    [] => {
+                        return Err(Failure::Failed(format!(
+                            "no controller answers at {connect} (keys {key_prefix}/*/alive/controller): is a run listening there?"
+                        )));
+                    }
+                    many => {
+                        return Err(Failure::BadInput(format!(
+                            "several controllers at {connect}: {}; pass --robot ID",
+                            many.join(", ")
+                        )));
+                    }
+                }
+            }
+        };
+        return Ok(Target { id, key_prefix, connect: connect.clone(), session });
+    }
+    let dir = registry::dir();
+    let live = registry::live_runs(&dir);
+    let matching: Vec<&RunEntry> = live
+        .iter()
+        .filter(|r| a.robot.as_ref().is_none_or(|id| *id == r.id))
+        .filter(|r| a.key_prefix.as_ref().is_none_or(|p| *p == r.key_prefix))
+        .collect();
+    let run = match (matching.as_slice(), &a.robot) {
+        ([one], _) => *one,
+        ([], Some(id)) => {
+            return Err(Failure::Failed(format!(
+                "no live run `{id}` in the run registry {} (live: {}); a run on another host: --connect ENDPOINT",
+                dir.display(),
+                if live.is_empty() { "none".into() } else { ids(&live) }
+            )));
+        }
+        ([], None) => {
+            return Err(Failure::Failed(format!(
+                "no live run in the run registry {}; a run on another host: --connect ENDPOINT",
+                dir.display()
+            )));
+        }
+        (_, _) => {
+            return Err(Failure::BadInput(format!(
+                "{} live runs: {}; pass --robot ID (`stride monitor --list` lists them)",
+                matching.len(),
+                ids(&live)
+            )));
+        }
+    };
+    let connect = run
+        .endpoints
+        .first()
+        .cloned()
+        .ok_or_else(|| Failure::Failed(format!("run `{}` registered no endpoint", run.id)))?;
+    let session = open_client(&connect, &run.key_prefix)?;
+    Ok(Target { id: run.id.clone(), key_prefix: run.key_prefix.clone(), connect, session })
+}
+
+/// The ids of the controllers reachable through `session` under `prefix` (their liveliness
+/// tokens), asked again until one answers or `wait` is over: a fresh session needs a moment to
+/// connect.
+fn controllers_at(session: &Session, prefix: &str, wait: Duration) -> Vec<String> {
+    let start = Instant::now();
+    loop {
+        let mut found = Vec::new();
+        if let Ok(replies) =
+            session.liveliness().get(format!("{prefix}/*/alive/controller")).timeout(Duration::from_millis(500)).wait()
+        {
+            while let Ok(reply) = replies.recv() {
+                if let Ok(sample) = reply.result() {
+                    let key = sample.key_expr().as_str();
+                    if let Some(id) =
+                        key.strip_prefix(&format!("{prefix}/")).and_then(|k| k.strip_suffix("/alive/controller"))
+                    {
+                        found.push(id.to_string());
+                    }
+                }
+            }
+        }
+        if !found.is_empty() || start.elapsed() >= wait {
+            found.sort();
+            found.dedup();
+            return found;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// `stride monitor --list`: the live runs of the run registry, each checked by asking its endpoint
+/// for its controller's liveliness token; as a table, or a JSON array (`json`).
+pub fn list(json: bool) -> Result<(), Failure> {
+    let dir = registry::dir();
+    let live = registry::live_runs(&dir);
+    let answers: Vec<bool> = std::thread::scope(|scope| {
+        let checks: Vec<_> = live
+            .iter()
+            .map(|r| {
+                scope.spawn(move || {
+                    r.endpoints.first().is_some_and(|e| {
+                        open_session(&client_transport(e, &r.key_prefix))
+                            .is_ok_and(|s| controllers_at(&s, &r.key_prefix, Duration::from_secs(2)).contains(&r.id))
+                    })
+                })
+            })
+            .collect();
+        checks.into_iter().map(|c| c.join().unwrap_or(false)).collect()
+    });
+    let mut out = std::io::stdout().lock();
+    if json {
+        let rows: Vec<serde_json::Value> = live
+            .iter()
+            .zip(&answers)
+            .map(|(r, ok)| {
+                let mut v = serde_json::to_value(r).expect("json");
+                v["answers"] = serde_json::Value::Bool(*ok);
+                v
+            })
+            .collect();
+        let _ = writeln!(out, "{}", serde_json::to_string_pretty(&rows).expect("json"));
+        return Ok(());
+    }
+    if live.is_empty() {
+        let _ = writeln!(out, "no live runs in {}", dir.display());
+        return Ok(());
+    }
+    let _ = writeln!(out, "{:<24} {:<22} {:>7}  {:<8} {:<32} run folder", "id", "endpoint", "pid", "answers", "config");
+    for (r, ok) in live.iter().zip(&answers) {
+        let _ = writeln!(
+            out,
+            "{:<24} {:<22} {:>7}  {:<8} {:<32} {}",
+            r.id,
+            r.endpoints.join(","),
+            r.pid,
+            if *ok { "yes" } else { "no" },
+            r.config,
+            r.run_folder
+        );
+    }
+    Ok(())
+}
 
 /// A session that listens nowhere and connects to `connect`.
 fn client_transport(connect: &str, key_prefix: &str) -> TransportConfig {
@@ -21,9 +207,7 @@ fn client_transport(connect: &str, key_prefix: &str) -> TransportConfig {
 }
 
 pub struct MonitorOptions {
-    pub robot: String,
-    pub connect: String,
-    pub key_prefix: String,
+    pub address: Address,
     /// Print one snapshot (after `window`) and exit.
     pub once: bool,
     pub window: Duration,
@@ -32,10 +216,8 @@ pub struct MonitorOptions {
 }
 
 pub fn monitor(o: MonitorOptions) -> Result<(), Failure> {
-    let transport = client_transport(&o.connect, &o.key_prefix);
-    let session = open_session(&transport)
-        .map_err(|e| Failure::BadInput(format!("cannot open a zenoh session to {}: {e}", o.connect)))?;
-    let keys = Keys::of(&transport, &o.robot);
+    let Target { id, key_prefix, connect, session } = resolve(&o.address)?;
+    let keys = Keys::new(&key_prefix, &id);
     let sub = TelemetrySubscriber::declare(&session, &keys, 256).map_err(|e| Failure::Failed(e.to_string()))?;
     let events = session
         .declare_subscriber(format!("{}/controller/event", keys.root))
@@ -51,7 +233,7 @@ pub fn monitor(o: MonitorOptions) -> Result<(), Failure> {
             Ok(t) => t,
             Err(TransportError::Timeout(_)) => {
                 return Err(Failure::Failed(format!(
-                    "no telemetry on {} for {:?}: is a controller running there?",
+                    "no telemetry on {} at {connect} for {:?}: is a controller running there?",
                     keys.telemetry(),
                     o.timeout
                 )));
@@ -69,7 +251,7 @@ pub fn monitor(o: MonitorOptions) -> Result<(), Failure> {
         }
         if o.once || last_print.elapsed() >= Duration::from_millis(200) {
             last_print = Instant::now();
-            let view = render(&o.robot, &t, rate, &last_error);
+            let view = render(&format!("{id} at {connect}"), &t, rate, &last_error);
             let mut out = std::io::stdout().lock();
             if tty {
                 let _ = write!(out, "\x1b[2J\x1b[H");
@@ -122,9 +304,7 @@ fn render(robot: &str, t: &Telemetry, rate: f64, last_error: &str) -> String {
 
 pub struct CmdVelOptions {
     pub velocity: [f64; 3],
-    pub robot: String,
-    pub connect: String,
-    pub key_prefix: String,
+    pub address: Address,
     /// Keep sending for this long (the controller drops commands older than 0.5 s).
     pub hold: Duration,
 }
@@ -134,10 +314,8 @@ pub fn cmd_vel(o: CmdVelOptions) -> Result<(), Failure> {
     if o.velocity.iter().any(|x| !x.is_finite()) {
         return Err(Failure::BadInput("velocity must be finite".into()));
     }
-    let transport = client_transport(&o.connect, &o.key_prefix);
-    let session = open_session(&transport)
-        .map_err(|e| Failure::BadInput(format!("cannot open a zenoh session to {}: {e}", o.connect)))?;
-    let key = Keys::of(&transport, &o.robot).cmd_vel();
+    let Target { id, key_prefix, session, .. } = resolve(&o.address)?;
+    let key = Keys::new(&key_prefix, &id).cmd_vel();
     let start = Instant::now();
     let mut buf = Vec::new();
     let mut seq = 0;

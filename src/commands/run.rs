@@ -8,14 +8,14 @@
 //! command; telemetry leaves through a queue to another thread.
 
 use crate::Failure;
-use crate::run::{bridge::BridgeProcess, folder, log, summary::RunStats};
+use crate::run::{bridge::BridgeProcess, folder, log, registry, summary::RunStats};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use stride_core::config::run::{BridgeKind, BridgeMode};
+use stride_core::config::run::{BridgeKind, BridgeMode, SessionMode, TransportConfig};
 use stride_core::config::{LoadedConfig, load_run_config};
 use stride_core::control::Stage;
 use stride_core::scheduler::safety::Fault;
@@ -24,7 +24,8 @@ use stride_core::scheduler::{Controller, Scenario, build_controller};
 use stride_core::wire::{self, State};
 use stride_zenoh::zenoh::Wait;
 use stride_zenoh::{
-    BridgeLink, CmdVelSubscriber, ConfigQueryable, Keys, TelemetryPublisher, TransportError, open_session,
+    BridgeLink, CmdVelSubscriber, ConfigQueryable, Keys, TelemetryPublisher, TransportError,
+    open_session_on_free_ports, wants_free_port,
 };
 
 /// Options of `stride run`.
@@ -112,9 +113,9 @@ fn write_report(loaded: &LoadedConfig, dir: &Path, quiet: bool) {
     }
 }
 
-/// The endpoint the bridge connects to: the first one the controller listens on.
-fn bridge_endpoint(loaded: &LoadedConfig) -> Result<String, String> {
-    let t = &loaded.config.transport;
+/// The endpoint the bridge connects to: the first one the controller listens on (`t`: the
+/// transport as opened, with concrete ports).
+fn bridge_endpoint(t: &TransportConfig) -> Result<String, String> {
     t.listen
         .first()
         .or(t.connect.first())
@@ -174,9 +175,52 @@ type LoopResult = Result<(End, RunStats, serde_json::Value), String>;
 fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts: &RunOptions) -> LoopResult {
     let cfg = &loaded.config;
     let robot = controller.robot.clone();
-    let id = cfg.bridge.id.clone().unwrap_or_else(|| robot.name.clone());
-    let keys = Keys::of(&cfg.transport, &id);
-    let session = open_session(&cfg.transport).map_err(|e| format!("cannot open the zenoh session: {e}"))?;
+    let free_port = cfg.transport.mode == SessionMode::Peer && cfg.transport.listen.iter().any(|e| wants_free_port(e));
+    if free_port && cfg.bridge.kind == BridgeKind::External && cfg.transport.connect.is_empty() {
+        return Err(format!(
+            "an external bridge must know where to connect, and transport.listen {:?} is a port chosen at start: pin one (e.g. tcp/127.0.0.1:7447)",
+            cfg.transport.listen
+        ));
+    }
+    // On a port of its own, a run gets an id of its own too: runs side by side never share keys.
+    let id = match &cfg.bridge.id {
+        Some(id) => id.clone(),
+        None if free_port => format!("{}-{}", robot.name, std::process::id()),
+        None => robot.name.clone(),
+    };
+    let (session, transport) =
+        open_session_on_free_ports(&cfg.transport).map_err(|e| format!("cannot open the zenoh session: {e}"))?;
+    let keys = Keys::of(&transport, &id);
+    let entry = registry::RunEntry {
+        id: id.clone(),
+        key_prefix: transport.key_prefix.clone(),
+        endpoints: if transport.mode == SessionMode::Peer { transport.listen.clone() } else { Vec::new() },
+        robot: robot.name.clone(),
+        config: loaded.path.display().to_string(),
+        run_folder: std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf()).display().to_string(),
+        pid: std::process::id(),
+        started_unix_s: std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs_f64())
+            .unwrap_or(0.0),
+    };
+    // Removed when the run ends (dropped with this function's locals, also on a panic).
+    let registration = if entry.endpoints.is_empty() {
+        None
+    } else {
+        let reg_dir = registry::dir();
+        match registry::register(&reg_dir, &entry) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                eprintln!("warning: cannot register the run in {}: {e}; monitors need --connect", reg_dir.display());
+                None
+            }
+        }
+    };
+    if !opts.quiet {
+        let registered = registration.as_ref().map(|r| format!(" (registered in {})", r.path().display()));
+        eprintln!("robot id {id}, listening on {}{}", entry.endpoints.join(", "), registered.unwrap_or_default());
+    }
     let _config_service = ConfigQueryable::declare(&session, &keys, &loaded.text).map_err(|e| e.to_string())?;
     let cmd_vel = CmdVelSubscriber::declare(&session, &keys).map_err(|e| e.to_string())?;
     let publisher = TelemetryPublisher::declare(&session, &keys, 64).map_err(|e| e.to_string())?;
@@ -187,7 +231,7 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     let duration = cfg.duration_s;
     let mut bridge = match cfg.bridge.kind {
         BridgeKind::Mujoco => {
-            let endpoint = bridge_endpoint(loaded)?;
+            let endpoint = bridge_endpoint(&transport)?;
             Some(
                 BridgeProcess::spawn(cfg, &robot, &id, &endpoint, duration, opts.viewer, &dir.join("bridge.log"))
                     .map_err(|e| format!("cannot start the MuJoCo bridge: {e}"))?,
@@ -344,6 +388,8 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     drop(bridge.take());
     let wall_s = wall_start.elapsed().as_secs_f64();
     let extra = json!({
+        "id": id,
+        "endpoints": entry.endpoints,
         "wall_s": wall_s,
         "ticks_per_s": controller.ticks as f64 / wall_s.max(1e-9),
         "fell": fell_at.is_some(),

@@ -54,6 +54,56 @@ pub fn open_session(cfg: &TransportConfig) -> Result<zenoh::Session, TransportEr
     zenoh::open(zenoh_config(cfg)?).wait().map_err(TransportError::zenoh)
 }
 
+/// Whether a listen endpoint asks for a free port (`tcp/HOST:0`, with or without `?…`/`#…`).
+pub fn wants_free_port(endpoint: &str) -> bool {
+    split_tcp(endpoint).is_some_and(|(_, port, _)| port == "0")
+}
+
+/// `tcp/HOST:PORT<rest>` → `(HOST, PORT, rest)` (HOST may be `[v6]`).
+fn split_tcp(endpoint: &str) -> Option<(&str, &str, &str)> {
+    let addr = endpoint.strip_prefix("tcp/")?;
+    let end = addr.find(['?', '#']).unwrap_or(addr.len());
+    let (host, port) = addr[..end].rsplit_once(':')?;
+    Some((host, port, &addr[end..]))
+}
+
+/// `endpoints` with every `tcp/HOST:0` replaced by `tcp/HOST:PORT`, PORT one the system had free
+/// on HOST a moment ago (bound and released).
+pub fn resolve_free_ports(endpoints: &[String]) -> Result<Vec<String>, TransportError> {
+    endpoints
+        .iter()
+        .map(|e| match split_tcp(e) {
+            Some((host, "0", rest)) => {
+                let probe = std::net::TcpListener::bind(format!("{host}:0"))
+                    .map_err(|err| TransportError::Config(format!("no free port for {e}: {err}")))?;
+                let port = probe.local_addr().map_err(|err| TransportError::Config(format!("{e}: {err}")))?.port();
+                Ok(format!("tcp/{host}:{port}{rest}"))
+            }
+            _ => Ok(e.clone()),
+        })
+        .collect()
+}
+
+/// Opens a session as [`open_session`], first giving each `tcp/HOST:0` listen endpoint a free
+/// port; returns the session and the config it was opened with (concrete ports). A port taken by
+/// another process between the probe and zenoh's bind is retried with a new one (a few times).
+pub fn open_session_on_free_ports(cfg: &TransportConfig) -> Result<(zenoh::Session, TransportConfig), TransportError> {
+    let auto = cfg.mode == SessionMode::Peer && cfg.listen.iter().any(|e| wants_free_port(e));
+    let mut attempt = 0;
+    loop {
+        let resolved = if auto {
+            TransportConfig { listen: resolve_free_ports(&cfg.listen)?, ..cfg.clone() }
+        } else {
+            cfg.clone()
+        };
+        match open_session(&resolved) {
+            Ok(session) => return Ok((session, resolved)),
+            Err(TransportError::Zenoh(m)) if auto && attempt < 4 && m.contains("in use") => attempt += 1,
+            Err(e) => return Err(e),
+        }
+    }
+}
+
 /// The key expressions of one robot instance.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Keys {
@@ -121,13 +171,39 @@ mod tests {
     fn defaults_and_unknown_fields() {
         let c: TransportConfig = toml::from_str("").unwrap();
         assert_eq!(c, TransportConfig::default());
-        assert_eq!(c.listen, ["tcp/127.0.0.1:7447"]);
+        assert_eq!(c.listen, ["tcp/127.0.0.1:0"]);
         assert!(!c.multicast_scouting);
         assert!(toml::from_str::<TransportConfig>("listn = []").is_err());
         let c: TransportConfig = toml::from_str("mode = \"client\"\nconnect = [\"tcp/10.0.0.2:7447\"]").unwrap();
         assert_eq!(c.mode, SessionMode::Client);
         zenoh_config(&c).unwrap();
         assert!(toml::from_str::<TransportConfig>("mode = \"router\"").is_err());
+    }
+
+    #[test]
+    fn port_zero_is_a_free_port_on_the_same_host() {
+        assert!(wants_free_port("tcp/127.0.0.1:0") && wants_free_port("tcp/[::1]:0#iface=lo"));
+        assert!(!wants_free_port("tcp/127.0.0.1:7447") && !wants_free_port("udp/127.0.0.1:0"));
+        assert!(!wants_free_port("tcp/127.0.0.1:70"));
+        let given = ["tcp/127.0.0.1:0?prio=1".to_string(), "tcp/127.0.0.1:7447".to_string()];
+        let got = resolve_free_ports(&given).unwrap();
+        assert_eq!(got[1], given[1]);
+        let port: u16 =
+            got[0].strip_prefix("tcp/127.0.0.1:").unwrap().strip_suffix("?prio=1").unwrap().parse().unwrap();
+        assert_ne!(port, 0);
+        assert!(resolve_free_ports(&["tcp/not-an-address:0".to_string()]).is_err());
+    }
+
+    /// Two sessions on the default config listen side by side, each on its own loopback port.
+    #[test]
+    fn two_sessions_on_the_default_config_listen_side_by_side() {
+        let cfg = TransportConfig::default();
+        let (_a, ca) = open_session_on_free_ports(&cfg).unwrap();
+        let (_b, cb) = open_session_on_free_ports(&cfg).unwrap();
+        assert_ne!(ca.listen, cb.listen);
+        for c in [&ca, &cb] {
+            assert!(c.listen[0].starts_with("tcp/127.0.0.1:") && !wants_free_port(&c.listen[0]), "{:?}", c.listen);
+        }
     }
 
     #[test]

@@ -4,7 +4,9 @@
 //! - the binary message format is `stride_core::wire` (re-exported as
 //!   [`wire`]), shared with the Python MuJoCo bridge (`docs/wire.md`).
 //! - [`TransportConfig`] / [`open_session`]: a zenoh session that by default
-//!   listens on loopback only, peer mode, multicast scouting off.
+//!   listens on loopback only, peer mode, multicast scouting off;
+//!   [`open_session_on_free_ports`] gives `tcp/HOST:0` endpoints (the default)
+//!   a free port first, so that several controllers run side by side.
 //! - [`BridgeLink`]: the controller's side of the bridge protocol.
 //! - [`TelemetryPublisher`] / [`TelemetrySubscriber`]: telemetry off the tick
 //!   thread, and the monitor's end.
@@ -20,7 +22,10 @@ mod link;
 mod services;
 mod telemetry;
 
-pub use config::{Keys, SessionMode, TransportConfig, open_session, zenoh_config};
+pub use config::{
+    Keys, SessionMode, TransportConfig, open_session, open_session_on_free_ports, resolve_free_ports, wants_free_port,
+    zenoh_config,
+};
 pub use link::{BridgeInfo, BridgeLink, LinkStats};
 pub use services::{BridgeEvents, CmdVelSubscriber, ConfigQueryable, fetch_bridge_info, fetch_config};
 pub use stride_core::wire;

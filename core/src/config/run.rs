@@ -66,7 +66,8 @@ pub struct BridgeConfig {
     /// present), up to this long [ms].
     #[serde(default = "default_lockstep_timeout")]
     pub lockstep_timeout_ms: f64,
-    /// Robot instance id in the key space (default: the robot's name).
+    /// Robot instance id in the key space (default: the robot's name; `<robot>-<pid>` when the
+    /// controller listens on a free port, so that runs side by side have ids of their own).
     pub id: Option<String>,
     /// Python interpreter for the MuJoCo bridge (default: `.venv/bin/python`, else `python3`).
     pub python: Option<PathBuf>,
@@ -122,7 +123,8 @@ pub struct TransportConfig {
     /// "peer" or "client" (of a zenoh router listed in `connect`).
     #[serde(default)]
     pub mode: SessionMode,
-    /// Endpoints to listen on (peer mode).
+    /// Endpoints to listen on (peer mode). Port 0 (the default, `tcp/127.0.0.1:0`) is a free
+    /// port chosen when the session opens, so that runs go side by side.
     #[serde(default = "default_listen")]
     pub listen: Vec<String>,
     /// Endpoints to connect to (a bridge on another host, a router).
@@ -148,7 +150,7 @@ impl Default for TransportConfig {
 }
 
 fn default_listen() -> Vec<String> {
-    vec!["tcp/127.0.0.1:7447".into()]
+    vec!["tcp/127.0.0.1:0".into()]
 }
 
 fn default_prefix() -> String {
@@ -328,14 +330,14 @@ pub const SCHEMA: &[SchemaKey] = &[
         "2000.0",
         "in lockstep, how long the controller waits for a state while the bridge is alive, and the MuJoCo bridge for a command",
     ),
-    key("bridge.id", "string", "robot name", "robot instance id in the zenoh key space"),
+    key("bridge.id", "string", "robot name; <robot>-<pid> on a free port", "robot instance id in the zenoh key space"),
     key("bridge.python", "path", ".venv/bin/python", "Python interpreter for the MuJoCo bridge"),
     key("transport.mode", "\"peer\" | \"client\"", "\"peer\"", "zenoh session mode"),
     key(
         "transport.listen",
         "array of strings",
-        "[\"tcp/127.0.0.1:7447\"]",
-        "zenoh endpoints to listen on (loopback only by default)",
+        "[\"tcp/127.0.0.1:0\"]",
+        "zenoh endpoints to listen on (loopback only by default); port 0: a free port chosen at start, announced in the run registry",
     ),
     key("transport.connect", "array of strings", "[]", "zenoh endpoints to connect to (remote bridge, router)"),
     key("transport.multicast_scouting", "bool", "false", "UDP multicast scouting"),
