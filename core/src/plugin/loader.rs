@@ -21,7 +21,8 @@ pub enum PluginError {
     #[error(
         "refusing plug-in {path}: it was built against another stride-core\n  plug-in: {plugin}\n  host:    {host}"
     )]
-    Incompatible { path: PathBuf, plugin: CompatRecord, host: CompatRecord },
+    /// The records are boxed: two of them would make every `Result` carrying this error large.
+    Incompatible { path: PathBuf, plugin: Box<CompatRecord>, host: Box<CompatRecord> },
     #[error("plug-in {path} panicked while {what}: {message}")]
     Panicked { path: PathBuf, what: &'static str, message: String },
     #[error("unknown {kind} '{name}' (known: {known}); looked in: {looked_in}")]
@@ -217,7 +218,7 @@ pub fn load_plugin(path: &Path) -> Result<LoadedPlugin, PluginError> {
     let record = unsafe { CompatRecord::from_plugin(raw) };
     let host = CompatRecord::current();
     if record != host {
-        return Err(PluginError::Incompatible { path: path.into(), plugin: record, host });
+        return Err(PluginError::Incompatible { path: path.into(), plugin: Box::new(record), host: Box::new(host) });
     }
     let manifest_symbol = format!("stride_plugin_manifest_{name}");
     // SAFETY: same compiler, same stride-core (the records match), so the

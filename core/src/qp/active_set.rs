@@ -286,7 +286,7 @@ impl ActiveSetSolver {
             for k in 0..j {
                 s -= u[(k, j)] * u[(k, j)];
             }
-            if !(s > tiny) {
+            if s.is_nan() || s <= tiny {
                 return Err(QpError::NotPositiveDefinite { pivot: j, value: s });
             }
             let ujj = s.sqrt();
@@ -338,7 +338,7 @@ impl ActiveSetSolver {
         let mut best_any: Option<(usize, f64)> = None;
         let mut best_hint: Option<(usize, f64)> = None;
         let mut consider = |id: usize, s: f64, b: f64| {
-            if self.is_active[id] || !(s < -tol * (1.0 + b.abs())) {
+            if self.is_active[id] || s.is_nan() || s >= -tol * (1.0 + b.abs()) {
                 return;
             }
             if best_any.is_none_or(|(_, sb)| s < sb) {
@@ -439,7 +439,7 @@ impl ActiveSetSolver {
             let d_sq = self.d.norm_squared();
             let d2_sq: f64 = (q..n).map(|k| self.d[k] * self.d[k]).sum();
             let ztn = self.z.dot(&self.np);
-            let dependent = d2_sq <= self.settings.dependence_tol.powi(2) * d_sq || !(ztn > 0.0);
+            let dependent = d2_sq <= self.settings.dependence_tol.powi(2) * d_sq || ztn.is_nan() || ztn <= 0.0;
             let t2 = if dependent { f64::INFINITY } else { (-s / ztn).max(0.0) };
 
             // ---- Step 2(c).

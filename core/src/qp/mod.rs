@@ -83,6 +83,14 @@ pub struct QpProblem {
     pub ub: DVector<f64>,
 }
 
+/// A field's name, the shape it must have and the shape it has.
+type ShapeCheck = (&'static str, (usize, usize), (usize, usize));
+
+/// `lower ≤ upper`, and neither is NaN.
+fn sides_ordered(lower: f64, upper: f64) -> bool {
+    matches!(lower.partial_cmp(&upper), Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal))
+}
+
 impl QpProblem {
     /// A problem with `n` variables, `n_eq` equality rows and `n_ineq` inequality rows.
     ///
@@ -123,7 +131,7 @@ impl QpProblem {
     /// Check that every field has the shape implied by `(n, n_eq, n_ineq)`.
     pub fn check_shapes(&self) -> Result<(), QpError> {
         let (n, n_eq, n_ineq) = self.dims();
-        let checks: [(&'static str, (usize, usize), (usize, usize)); 9] = [
+        let checks: [ShapeCheck; 9] = [
             ("P", (n, n), self.p.shape()),
             ("q", (n, 1), self.q.shape()),
             ("A_eq", (n_eq, n), self.a_eq.shape()),
@@ -146,12 +154,12 @@ impl QpProblem {
     /// A crossed pair makes the problem infeasible; NaN sides are rejected too.
     pub fn check_sides(&self) -> Result<(), QpError> {
         for i in 0..self.l.len() {
-            if !(self.l[i] <= self.u[i]) {
+            if !sides_ordered(self.l[i], self.u[i]) {
                 return Err(QpError::Infeasible { constraint: Some(ConstraintRef::IneqLower(i)) });
             }
         }
         for j in 0..self.lb.len() {
-            if !(self.lb[j] <= self.ub[j]) {
+            if !sides_ordered(self.lb[j], self.ub[j]) {
                 return Err(QpError::Infeasible { constraint: Some(ConstraintRef::BoundLower(j)) });
             }
         }

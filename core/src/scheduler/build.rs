@@ -93,7 +93,7 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
         }
         let rate = stage.rate_hz.unwrap_or(cfg.rate_hz);
         let divider = (cfg.rate_hz / rate).round();
-        if !(rate > 0.0) || divider < 1.0 || (divider * rate - cfg.rate_hz).abs() > 1e-9 * cfg.rate_hz {
+        if rate.is_nan() || rate <= 0.0 || divider < 1.0 || (divider * rate - cfg.rate_hz).abs() > 1e-9 * cfg.rate_hz {
             return Err(here(
                 "rate_hz",
                 format!("{rate} Hz does not divide the control rate {} Hz evenly", cfg.rate_hz),

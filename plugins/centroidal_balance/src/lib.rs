@@ -407,8 +407,8 @@ impl Stage for CentroidalBalance {
         let mut mask = [false; 16];
         let use_mask = nc <= mask.len();
         if use_mask {
-            for k in 0..nc {
-                mask[k] = frame.plan.contacts.get(k).is_some_and(|c| c.stance);
+            for (k, m) in mask.iter_mut().enumerate().take(nc) {
+                *m = frame.plan.contacts.get(k).is_some_and(|c| c.stance);
             }
             let _ = self.distribute(ctx, &mask[..nc], &b);
         } else {

@@ -39,9 +39,8 @@ fn friction_cone_never_violated() {
             let b = random_wrench(&mut rng, bal.mass);
             bal.distribute(&fx.ctx(), &stance, &b).expect("solves");
             assert!(bal.rho.iter().all(|&r| r >= -1e-9), "ρ ≥ 0 violated");
-            for k in 0..2 {
-                let f = bal.forces()[k];
-                if stance[k] {
+            for (&f, &in_stance) in bal.forces().iter().zip(stance.iter()) {
+                if in_stance {
                     assert!(in_pyramid(0.5, 4, &f, 1e-6), "{backend} trial {trial}: force {f} outside the cone");
                     assert!(f.z >= 5.0 - 1e-6 && f.z <= 400.0 + 1e-6, "normal force {} out of bounds", f.z);
                 } else {

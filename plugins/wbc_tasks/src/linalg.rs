@@ -11,7 +11,7 @@ pub fn cholesky_in_place(a: &mut DMatrix<f64>, n: usize) -> bool {
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if !d.is_finite() || d <= 0.0 {
             return false;
         }
         let d = d.sqrt();
@@ -131,7 +131,7 @@ pub fn sym_pinv(
     }
     for k in 0..n {
         let lam = a[(k, k)];
-        if !(lam > t2) {
+        if lam.is_nan() || lam <= t2 {
             continue;
         }
         rank += 1;
