@@ -24,15 +24,31 @@ if [ "$what" = all ] || [ "$what" = roundtrip ]; then
   cargo run --release --locked --quiet -p stride-zenoh --example roundtrip -- --n 3000 --robot robots/point_foot | tee bench-out/roundtrip.txt
 fi
 if [ "$what" = all ] || [ "$what" = loop ] || [ "$what" = tick ]; then
-  echo "== lockstep loop and tick latency per stage: stride run, 10 s simulated"
+  echo "== lockstep loop, both backends, and tick latency per stage: stride run, 10 s simulated"
   for config in configs/point_foot_fixed_base.toml configs/point_foot_walk.toml; do
-    out="bench-out/run-$(basename "$config" .toml)"
-    target/release/stride run "$config" --quiet --duration 10 --out "$out" --set 'transport.listen=["tcp/127.0.0.1:7461"]' || true
-    .venv/bin/python - "$out/summary.json" <<'PY' | tee "bench-out/$(basename "$out").md"
+    outs=()
+    for kind in mujoco mujoco_inprocess; do
+      out="bench-out/run-$(basename "$config" .toml)-$kind"
+      target/release/stride run "$config" --quiet --duration 10 --out "$out" --set "bridge.kind=\"$kind\"" || true
+      outs+=("$out/summary.json")
+    done
+    .venv/bin/python - "${outs[@]}" <<'PY' | tee "bench-out/loop-$(basename "$config" .toml).md"
 import json, sys
-s = json.load(open(sys.argv[1]))
-print(f"{s['config']}: {s['ticks']} ticks in {s['wall_s']:.2f} s wall = {s['ticks_per_s']:.0f} ticks/s (lockstep, incl. the bridge); fell={s.get('fell')}")
-print(f"| stage | plug-in | p50 µs | p99 µs | max µs |\n|---|---|---|---|---|")
+runs = [json.load(open(p)) for p in sys.argv[1:]]
+print(f"{runs[0]['config']}, 10 s simulated, lockstep")
+print("| backend | ticks/s | × real time | wall s | tick p50 / p99 µs | read p50 / p99 µs | write p50 µs | physics p50 µs | State p50 µs | fell |")
+print("|---|---|---|---|---|---|---|---|---|---|")
+for s in runs:
+    t, l = s["tick_us"], s["loop_us"]
+    ip = l.get("in_process") or {}
+    phys = f"{ip['step']['p50']:.1f}" if ip else "(in the bridge)"
+    conv = f"{ip['state']['p50']:.1f}" if ip else "(in the bridge)"
+    print(f"| {s['bridge']['kind']} | {s['ticks_per_s']:.0f} | {s['ticks_per_s'] * s['bridge']['control_dt']:.1f} | {s['wall_s']:.2f} "
+          f"| {t['p50']:.1f} / {t['p99']:.1f} | {l['read']['p50']:.1f} / {l['read']['p99']:.1f} | {l['write']['p50']:.1f} "
+          f"| {phys} | {conv} | {s.get('fell')} |")
+print(f"\nin process / zenoh: {runs[1]['ticks_per_s'] / runs[0]['ticks_per_s']:.1f}× the ticks per second")
+s = runs[1]
+print(f"\n| stage ({s['bridge']['kind']}) | plug-in | p50 µs | p99 µs | max µs |\n|---|---|---|---|---|")
 for st in s["stages"]:
     u = st["us"]
     print(f"| {st['name']} | {st['plugin']} | {u['p50']:.1f} | {u['p99']:.1f} | {u['max']:.1f} |")

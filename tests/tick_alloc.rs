@@ -1,16 +1,21 @@
 //! The tick does not allocate: the seed's whole walking stack (planner,
 //! swing, balance, kinematic WBC, WBIC, and the dynamics before them), built
 //! from `configs/point_foot_walk.toml` with the plug-ins linked statically so
-//! that a counting global allocator sees every allocation they make.
+//! that a counting global allocator sees every allocation they make; nor does
+//! the runner's loop around it (read → update → write) with MuJoCo in process.
 
 mod common;
 
 use common::static_registry;
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use stride_core::config::load_run_config;
-use stride_core::scheduler::{Scenario, build_controller_with};
+use stride_core::control::OperatorCommand;
+use stride_core::runner::{self, Observer, RunnerConfig};
+use stride_core::scheduler::{Controller, Scenario, build_controller_with};
 use stride_core::wire::State;
+use stride_mujoco_inprocess::{InProcessBridge, Sim, SimConfig};
 
 struct Counting;
 static COUNTING: AtomicBool = AtomicBool::new(false);
@@ -36,9 +41,12 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;
+/// The counter is global: one test counts at a time.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 #[test]
 fn walking_tick_allocates_nothing() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     std::env::set_current_dir(root).unwrap();
     let loaded = load_run_config(std::path::Path::new("configs/point_foot_walk.toml"), &[]).unwrap();
@@ -73,4 +81,43 @@ fn walking_tick_allocates_nothing() {
     assert!(controller.faults.is_empty(), "faults: {:?}", controller.faults);
     assert!(controller.frame.plan.steps > 0, "the planner never stepped");
     assert_eq!(n, 0, "{n} allocations in 1000 ticks of the walking stack");
+}
+
+/// Counts allocations between two ticks of the runner's loop.
+struct CountBetween {
+    from: u64,
+    to: u64,
+}
+
+impl Observer for CountBetween {
+    fn after_tick(&mut self, controller: &Controller, _state: &State, _operator: &OperatorCommand) {
+        if controller.ticks == self.from {
+            ALLOCATIONS.store(0, Ordering::SeqCst);
+            COUNTING.store(true, Ordering::SeqCst);
+        } else if controller.ticks == self.to {
+            COUNTING.store(false, Ordering::SeqCst);
+        }
+    }
+}
+
+#[test]
+fn the_run_loop_with_mujoco_in_process_allocates_nothing() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    std::env::set_current_dir(root).unwrap();
+    let loaded =
+        load_run_config(std::path::Path::new("configs/point_foot_walk.toml"), &["duration_s=3.0".into()]).unwrap();
+    let mut controller = build_controller_with(&loaded, &static_registry()).unwrap();
+    controller.start().unwrap();
+    let sim = Sim::load(&controller.robot.dir, &SimConfig::from_run(&loaded.config, &controller.robot)).unwrap();
+    let mut bridge = InProcessBridge::new(sim);
+    // Ticks 2000–3000: walking (from 1.5 s), read, update and write every tick.
+    let mut observer = CountBetween { from: 2000, to: 2999 };
+    let outcome = runner::run(&mut controller, &mut bridge, &RunnerConfig::from_run(&loaded.config), &mut observer);
+    COUNTING.store(false, Ordering::SeqCst);
+    let n = ALLOCATIONS.load(Ordering::SeqCst);
+    let outcome = outcome.unwrap();
+    assert!(controller.faults.is_empty() && outcome.fell_at.is_none(), "faults: {:?}", controller.faults);
+    assert_eq!(controller.ticks, 3000);
+    assert_eq!(n, 0, "{n} allocations in 999 ticks of the run loop");
 }

@@ -1,35 +1,16 @@
-//! The seed scenario in MuJoCo, for real (bridge and controller as separate
-//! processes over zenoh, lockstep): the point-foot biped stands, steps in
-//! place and walks at 1.0 m/s for 20 s; it tracks velocity commands over the
-//! issue's range (forward −0.5 … 1.2 m/s, sideways ±0.3 m/s, turning
-//! ±0.5 rad/s, speeding up and slowing down); it recovers from a push.
+//! The point-foot biped walking in MuJoCo (lockstep): it tracks velocity
+//! commands over the range (forward −0.5 … 1.2 m/s, sideways
+//! ±0.3 m/s, turning ±0.5 rad/s, speeding up and slowing down) and recovers
+//! from pushes. These long runs step MuJoCo in process
+//! (`bridge.kind = "mujoco_inprocess"`, the same physics and State as the
+//! Python bridge: `tests/backends.rs`, which also walks the seed scenario
+//! over zenoh); the live `cmd_vel` test runs over zenoh with the Python bridge.
 
 mod common;
 
 use common::*;
 
 const CONFIG: &str = "configs/point_foot_walk.toml";
-
-#[test]
-fn seed_scenario_walks_20_s_at_the_commanded_velocity() {
-    let dir = run_dir("walk_seed");
-    let out = stride_run(CONFIG, &dir, "walk", &[]);
-    let s = summary(&dir);
-    assert!(out.status.success(), "run failed: {}\n{s}", String::from_utf8_lossy(&out.stderr));
-    assert_eq!(s["fell"], false);
-    assert!(s["duration_s"].as_f64().unwrap() > 19.99);
-    let forward = s["walk"]["forward_velocity"].as_f64().unwrap();
-    assert!((forward - 1.0).abs() <= 0.1, "mean forward velocity {forward} m/s over the last 10 s");
-    assert!(s["walk"]["lateral_drift_m"].as_f64().unwrap() < 0.3, "lateral drift {}", s["walk"]["lateral_drift_m"]);
-    // The base stayed up: above the fall height and tilt of the config's [safety].
-    assert!(s["faults"].as_array().unwrap().is_empty(), "{}", s["faults"]);
-    let steps = &s["walk"]["step_duration_s"];
-    // Within the planner's bounds (t_min 0.15 s, t_max 0.5 s), less 10 ms of early touchdown.
-    assert!(steps["min"].as_f64().unwrap() >= 0.14 && steps["max"].as_f64().unwrap() <= 0.51, "step durations {steps}");
-    let phases: Vec<&str> = s["phases"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap()).collect();
-    assert_eq!(phases, ["stand", "step_in_place", "walk"]);
-    assert!(dir.join("report/top_view.png").is_file());
-}
 
 /// A 3 N·s sideways push (30 N for 0.1 s on the base) while walking at
 /// 1.0 m/s, and a 1 N·s push forwards: both recovered. (`stride bench push`
@@ -58,7 +39,7 @@ fn push_run(
 ) -> (std::process::Output, serde_json::Value) {
     let dir = run_dir(name);
     let push = format!("scenario.push=[{{ at_s = {at_s}, force_n = {force}, duration_s = 0.1 }}]");
-    let mut args = vec!["--duration", "10", "--set", &push];
+    let mut args = vec!["--duration", "10", "--set", &push, "--set", IN_PROCESS];
     args.extend(extra);
     let out = stride_run(CONFIG, &dir, "push", &args);
     let s = summary(&dir);
@@ -135,7 +116,7 @@ const TOL_TURN: [f64; 3] = [0.1, 0.1, 0.05];
 
 fn check_case(c: &Case) {
     let dir = run_dir(&format!("walk_{}", c.name));
-    let mut args = Vec::new();
+    let mut args = vec!["--set", IN_PROCESS];
     for s in c.sets {
         args.extend(["--set", s]);
     }

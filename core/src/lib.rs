@@ -10,6 +10,7 @@
 //!   the traits plug-ins implement.
 //! - [`plugin`]: the plug-in ABI, the export macro and the loader.
 //! - [`config`]: configuration files with located errors.
+//! - [`scheduler`]: the controller's tick; [`runner`]: the loop around it, over any bridge.
 //! - [`wire`]: the messages exchanged with bridges and monitors, and their
 //!   binary format.
 
@@ -20,6 +21,7 @@ pub mod model;
 pub mod plugin;
 pub mod qp;
 pub mod robot;
+pub mod runner;
 pub mod scheduler;
 pub mod spatial;
 pub mod wire;

@@ -470,6 +470,18 @@ impl Command {
         }
     }
 
+    /// `self = other`, reusing `self`'s buffers: no allocation when the joint counts match.
+    pub fn copy_from(&mut self, other: &Command) {
+        let Command { seq, stamp, schema, answers_tick, mode, tau_ff, q_des, qd_des, kp, kd } = other;
+        (self.seq, self.stamp, self.schema, self.answers_tick, self.mode) =
+            (*seq, *stamp, *schema, *answers_tick, *mode);
+        self.tau_ff.clone_from(tau_ff);
+        self.q_des.clone_from(q_des);
+        self.qd_des.clone_from(qd_des);
+        self.kp.clone_from(kp);
+        self.kd.clone_from(kd);
+    }
+
     /// Number of joints.
     pub fn nj(&self) -> usize {
         self.tau_ff.len()

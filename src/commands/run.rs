@@ -1,31 +1,36 @@
 //! `stride run CONFIG`: the controller against the MuJoCo bridge (started
-//! here as a child process) or an external bridge, over zenoh, writing a run
-//! folder: the effective config, the telemetry log, `summary.json`, the
-//! bridge's log.
+//! here as a child process) or an external bridge, over zenoh, or against
+//! MuJoCo in this process (`bridge.kind = "mujoco_inprocess"`), writing a run
+//! folder: the effective config, the telemetry log, `events.jsonl`,
+//! `summary.json`, the bridge's log.
 //!
-//! The loop is the scheduler's tick: **read** the state (waiting at most the
-//! watchdog time) → **update** (the controller's stages) → **write** the
-//! command; telemetry leaves through a queue to another thread.
+//! The loop is stride-core's [`runner`]; this is its wiring: the zenoh
+//! session and services (telemetry for monitors, `cmd_vel`, the config), the
+//! bridge, the telemetry thread (samples leave the tick through a queue), the
+//! run folder and the summary.
 
 use crate::Failure;
-use crate::run::{bridge::BridgeProcess, folder, log, registry, summary::RunStats};
+use crate::run::bridge::{BridgeProcess, SpawnedBridge};
+use crate::run::{folder, log, registry, summary::RunStats};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use stride_core::config::run::{BridgeKind, BridgeMode, SessionMode, TransportConfig};
 use stride_core::config::{LoadedConfig, load_run_config};
-use stride_core::control::Stage;
+use stride_core::control::{OperatorCommand, Stage};
+use stride_core::runner::{self, Bridge, End, Observer, RunEvent, RunnerConfig};
 use stride_core::scheduler::safety::Fault;
-use stride_core::scheduler::telemetry::telemetry_queue;
-use stride_core::scheduler::{Controller, Scenario, build_controller};
+use stride_core::scheduler::telemetry::{TelemetryQueue, telemetry_queue};
+use stride_core::scheduler::{Controller, build_controller};
 use stride_core::wire::{self, State};
+use stride_mujoco_inprocess::{InProcessBridge, Sim, SimConfig};
 use stride_zenoh::zenoh::Wait;
 use stride_zenoh::{
-    BridgeLink, CmdVelSubscriber, ConfigQueryable, Keys, TelemetryPublisher, TransportError,
-    open_session_on_free_ports, wants_free_port,
+    BridgeLink, CmdVelSubscriber, ConfigQueryable, Keys, TelemetryPublisher, open_session_on_free_ports,
+    wants_free_port,
 };
 
 /// Options of `stride run`.
@@ -37,13 +42,6 @@ pub struct RunOptions {
     pub viewer: bool,
     pub out: Option<PathBuf>,
     pub quiet: bool,
-}
-
-/// Why the loop ended.
-enum End {
-    Completed,
-    Interrupted,
-    Faulted,
 }
 
 pub fn run(opts: RunOptions) -> Result<(), Failure> {
@@ -123,55 +121,69 @@ fn bridge_endpoint(t: &TransportConfig) -> Result<String, String> {
         .ok_or_else(|| "transport has no listen or connect endpoint for the bridge".into())
 }
 
-/// Tilt of the base from upright (angle between its z axis and the world's).
-fn tilt(q: &[f64]) -> f64 {
-    let r = stride_core::spatial::quat_to_matrix(q[3], q[4], q[5], q[6]);
-    r[(2, 2)].clamp(-1.0, 1.0).acos()
+/// The bridge of this run: over zenoh (the spawned MuJoCo bridge or an external one) or in process.
+enum Backend {
+    Zenoh(SpawnedBridge),
+    InProcess(Box<InProcessBridge>),
 }
 
-/// **read**: the next state, waiting at most `wait` — or only `watchdog`
-/// once the bridge is gone (its process exited or its liveliness token vanished).
-fn read_state(
-    link: &mut BridgeLink,
-    state: &mut State,
-    bridge: &mut Option<BridgeProcess>,
-    wait: Duration,
-    watchdog: Duration,
-    tick: u64,
-    time_s: f64,
-) -> Result<(), Fault> {
-    let start = Instant::now();
-    let fault = |message: String| Fault { tick, time_s, source: "watchdog".into(), message };
-    loop {
-        match link.recv_state(state, watchdog) {
-            Ok(()) => return Ok(()),
-            Err(TransportError::Timeout(_)) => {
-                if let Some(status) = bridge.as_mut().and_then(|b| b.exited()) {
-                    return Err(fault(format!(
-                        "no state from the bridge within {} ms: its process exited ({status})",
-                        watchdog.as_millis()
-                    )));
-                }
-                if !link.bridge_alive() {
-                    return Err(fault(format!(
-                        "no state from the bridge within {} ms: its liveliness token is gone",
-                        watchdog.as_millis()
-                    )));
-                }
-                if start.elapsed() >= wait {
-                    return Err(fault(format!(
-                        "no state from the bridge within {} ms (it is still alive)",
-                        wait.as_millis()
-                    )));
-                }
-            }
-            Err(e) => return Err(Fault { tick, time_s, source: "transport".into(), message: e.to_string() }),
+impl Backend {
+    fn bridge(&mut self) -> &mut dyn Bridge {
+        match self {
+            Backend::Zenoh(b) => b,
+            Backend::InProcess(b) => b.as_mut(),
         }
+    }
+}
+
+/// What `stride run` adds to the runner's loop: the live `cmd_vel`, telemetry into its
+/// queue, the progress bar, Ctrl-C, and the run's events (kept for `events.jsonl`;
+/// faults also go to monitors on `<robot>/controller/event`).
+struct CliObserver<'a> {
+    cmd_vel: &'a CmdVelSubscriber,
+    queue: TelemetryQueue,
+    progress: Option<ProgressBar>,
+    interrupted: Arc<AtomicBool>,
+    session: &'a stride_zenoh::zenoh::Session,
+    event_key: String,
+    events: Vec<RunEvent>,
+}
+
+impl Observer for CliObserver<'_> {
+    fn operator_velocity(&mut self) -> Option<[f64; 3]> {
+        self.cmd_vel
+            .latest()
+            .filter(|(_, age)| *age < Duration::from_millis(500))
+            .map(|(v, _)| [v.vx, v.vy, v.yaw_rate])
+    }
+
+    fn after_tick(&mut self, controller: &Controller, state: &State, operator: &OperatorCommand) {
+        self.queue.push(|s| controller.fill_telemetry(state, operator, s));
+        if let Some(bar) = &self.progress
+            && controller.ticks.is_multiple_of(100)
+        {
+            bar.set_position((state.stamp * 1000.0) as u64);
+        }
+    }
+
+    fn event(&mut self, event: &RunEvent) {
+        if let RunEvent::Fault(f) = event {
+            // A fault (rare, the run is ending): tell monitors why.
+            let _ =
+                self.session.put(&self.event_key, format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message)).wait();
+        }
+        self.events.push(event.clone());
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupted.load(Ordering::Acquire)
     }
 }
 
 type LoopResult = Result<(End, RunStats, serde_json::Value), String>;
 
+/// The wiring around [`runner::run`]: the zenoh session and its services, the run registry, the
+/// bridge, the telemetry thread; then the summary's run-level figures.
 fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts: &RunOptions) -> LoopResult {
     let cfg = &loaded.config;
     // Lifecycle `start` before anything else is opened; a failure is already a recorded fault.
@@ -228,46 +240,35 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     let _config_service = ConfigQueryable::declare(&session, &keys, &loaded.text).map_err(|e| e.to_string())?;
     let cmd_vel = CmdVelSubscriber::declare(&session, &keys).map_err(|e| e.to_string())?;
     let publisher = TelemetryPublisher::declare(&session, &keys, 64).map_err(|e| e.to_string())?;
-    let names: Vec<String> = robot.model.actuated_joint_names().map(str::to_string).collect();
-    let schema = wire::schema_hash(&names);
-    let mut link = BridgeLink::open(&session, keys.clone(), Some(schema), 4).map_err(|e| e.to_string())?;
 
-    let duration = cfg.duration_s;
-    let mut bridge = match cfg.bridge.kind {
-        BridgeKind::Mujoco => {
-            let endpoint = bridge_endpoint(&transport)?;
-            Some(
-                BridgeProcess::spawn(cfg, &robot, &id, &endpoint, duration, opts.viewer, &dir.join("bridge.log"))
-                    .map_err(|e| format!("cannot start the MuJoCo bridge: {e}"))?,
-            )
-        }
-        BridgeKind::External => None,
-    };
-    // The bridge announces itself (robot, joints in order); check before the first tick.
-    let info = {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            match link.bridge_info(Duration::from_millis(500)) {
-                Ok(info) => break info,
-                Err(_) if Instant::now() < deadline => {
-                    if let Some(status) = bridge.as_mut().and_then(|b| b.exited()) {
-                        return Err(format!(
-                            "the MuJoCo bridge exited ({status}) before it was ready; see {}",
-                            dir.join("bridge.log").display()
-                        ));
-                    }
+    let mut backend = match cfg.bridge.kind {
+        BridgeKind::Mujoco | BridgeKind::External => {
+            let names: Vec<String> = robot.model.actuated_joint_names().map(str::to_string).collect();
+            let link = BridgeLink::open(&session, keys.clone(), Some(wire::schema_hash(&names)), 4)
+                .map_err(|e| e.to_string())?;
+            let log = dir.join("bridge.log");
+            let process = match cfg.bridge.kind {
+                BridgeKind::Mujoco => {
+                    let endpoint = bridge_endpoint(&transport)?;
+                    Some(
+                        BridgeProcess::spawn(cfg, &robot, &id, &endpoint, cfg.duration_s, opts.viewer, &log)
+                            .map_err(|e| format!("cannot start the MuJoCo bridge: {e}"))?,
+                    )
                 }
-                Err(e) => return Err(format!("no bridge answered on {} within 60 s: {e}", keys.bridge_info())),
-            }
+                _ => None,
+            };
+            Backend::Zenoh(SpawnedBridge::connect(link, process, &log)?)
+        }
+        BridgeKind::MujocoInprocess => {
+            let sim = Sim::load(&robot.dir, &SimConfig::from_run(cfg, &robot))
+                .map_err(|e| format!("cannot load the in-process MuJoCo simulation: {e}"))?;
+            Backend::InProcess(Box::new(InProcessBridge::new(sim)))
         }
     };
-    if info.joint_names != names {
-        return Err(format!("the bridge's joints {:?} differ from the robot's {:?}", info.joint_names, names));
-    }
 
     let stage_names: Vec<String> =
         std::iter::once("dynamics".to_string()).chain(controller.stages.iter().map(|s| s.name.clone())).collect();
-    let (mut queue, sink) = telemetry_queue(256, &controller.telemetry_template());
+    let (queue, sink) = telemetry_queue(256, &controller.telemetry_template());
     let stop = Arc::new(AtomicBool::new(false));
     let publish_every = ((cfg.rate_hz / cfg.telemetry.publish_hz).round() as u64).max(1);
     let consumer = log::spawn(
@@ -287,7 +288,7 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Release));
     }
     let progress = (!opts.quiet && cfg.bridge.mode == BridgeMode::Lockstep).then(|| {
-        let bar = ProgressBar::new((duration * 1000.0) as u64);
+        let bar = ProgressBar::new((cfg.duration_s * 1000.0) as u64);
         bar.set_style(
             ProgressStyle::with_template("{spinner} sim {pos:>6}/{len} ms [{bar:30}] {per_sec} {msg}")
                 .expect("template")
@@ -295,114 +296,58 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         );
         bar
     });
-
-    let wall_start = Instant::now();
-    let scenario = Scenario::new(cfg.scenario.clone());
-    let watchdog = Duration::from_secs_f64(cfg.bridge.watchdog_ms / 1000.0);
-    let wait = match cfg.bridge.mode {
-        BridgeMode::Lockstep => {
-            Duration::from_secs_f64(cfg.bridge.lockstep_timeout_ms.max(cfg.bridge.watchdog_ms) / 1000.0)
-        }
-        BridgeMode::Realtime => watchdog,
+    let mut observer = CliObserver {
+        cmd_vel: &cmd_vel,
+        queue,
+        progress,
+        interrupted,
+        session: &session,
+        event_key: format!("{}/controller/event", keys.root),
+        events: Vec::with_capacity(64),
     };
-    let mut state = State::with_dims(robot.model.nq, robot.model.nv, robot.joints.len(), 0);
-    let mut fell_at: Option<f64> = None;
-    let mut safe_since: Option<f64> = None;
-    let mut last_time = 0.0;
-    let fault_key = format!("{}/controller/event", keys.root);
-    let mut faults_published = 0;
-    let end = loop {
-        if interrupted.load(Ordering::Acquire) {
-            break End::Interrupted;
-        }
-        if let Err(fault) = read_state(&mut link, &mut state, &mut bridge, wait, watchdog, controller.ticks, last_time)
-        {
-            controller.enter_safe_mode(fault);
-            break End::Faulted;
-        }
-        last_time = state.stamp;
-        let live = cmd_vel
-            .latest()
-            .filter(|(_, age)| *age < Duration::from_millis(500))
-            .map(|(v, _)| [v.vx, v.vy, v.yaw_rate]);
-        let operator = scenario.operator_at(state.stamp, live);
-        controller.update(&state, operator);
-        let cmd = &mut controller.frame.command;
-        cmd.answers_tick = state.tick;
-        cmd.stamp = state.stamp;
-        cmd.schema = schema;
-        if let Err(e) = link.send_command(cmd) {
-            controller.enter_safe_mode(Fault {
-                tick: controller.ticks,
-                time_s: state.stamp,
-                source: "transport".into(),
-                message: e.to_string(),
-            });
-        }
-        queue.push(|s| controller.fill_telemetry(&state, &operator, s));
-        if controller.faults.len() > faults_published {
-            // A fault (rare, the run is ending): tell monitors why.
-            for f in &controller.faults[faults_published..] {
-                let _ = session.put(&fault_key, format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message)).wait();
-            }
-            faults_published = controller.faults.len();
-        }
-        if fell_at.is_none()
-            && !cfg.bridge.fixed_base
-            && (state.q[2] < cfg.safety.min_base_height || tilt(&state.q) > cfg.safety.max_tilt)
-        {
-            fell_at = Some(state.stamp);
-            controller.enter_safe_mode(Fault {
-                tick: controller.ticks,
-                time_s: state.stamp,
-                source: "fall".into(),
-                message: format!("the robot fell (base height {:.3} m, tilt {:.2} rad)", state.q[2], tilt(&state.q)),
-            });
-        }
-        if let Some(bar) = &progress
-            && controller.ticks.is_multiple_of(100)
-        {
-            bar.set_position((state.stamp * 1000.0) as u64);
-        }
-        if controller.safe_mode {
-            // Let the damping command reach the motors, then stop.
-            let since = *safe_since.get_or_insert(state.stamp);
-            if state.stamp - since >= 0.1 {
-                break End::Faulted;
-            }
-        }
-        if state.stamp + 0.5 / cfg.rate_hz >= duration {
-            break End::Completed;
-        }
-    };
-    if let Some(bar) = &progress {
+    let outcome = runner::run(controller, backend.bridge(), &RunnerConfig::from_run(cfg), &mut observer)
+        .map_err(|e| e.to_string())?;
+    if let Some(bar) = &observer.progress {
         bar.finish_and_clear();
-    }
-    for f in &controller.faults[faults_published..] {
-        let _ = session.put(&fault_key, format!("[{:.3} s] {}: {}", f.time_s, f.source, f.message)).wait();
     }
     stop.store(true, Ordering::Release);
     let stats = consumer
         .join()
         .map_err(|_| "the telemetry thread panicked".to_string())?
         .map_err(|e| format!("telemetry log: {e}"))?;
-    let link_stats = link.stats();
-    drop(link);
-    drop(bridge.take());
-    let wall_s = wall_start.elapsed().as_secs_f64();
+    let events: String =
+        observer.events.iter().map(|e| format!("{}\n", serde_json::to_string(e).expect("json"))).collect();
+    std::fs::write(dir.join("events.jsonl"), events).map_err(|e| format!("cannot write events.jsonl: {e}"))?;
+    let d = backend.bridge().description().clone();
+    let link = match &backend {
+        Backend::Zenoh(b) => {
+            let l = b.link().stats();
+            json!({ "states_received": l.states_received, "states_rejected": l.states_rejected,
+                    "states_skipped": l.states_skipped, "commands_sent": l.commands_sent })
+        }
+        Backend::InProcess(_) => serde_json::Value::Null,
+    };
+    let in_process = match &backend {
+        Backend::InProcess(b) => json!({ "step": b.step_timing().summary(), "state": b.state_timing().summary() }),
+        Backend::Zenoh(_) => serde_json::Value::Null,
+    };
+    drop(backend);
     let extra = json!({
         "id": id,
         "endpoints": entry.endpoints,
-        "wall_s": wall_s,
-        "ticks_per_s": controller.ticks as f64 / wall_s.max(1e-9),
-        "fell": fell_at.is_some(),
-        "fall_time_s": fell_at,
-        "telemetry_dropped": queue.dropped,
-        "link": { "states_received": link_stats.states_received, "states_rejected": link_stats.states_rejected,
-                  "states_skipped": link_stats.states_skipped, "commands_sent": link_stats.commands_sent },
-        "bridge": { "mode": info.mode, "sim_dt": info.sim_dt, "control_dt": info.control_dt, "fixed_base": info.fixed_base },
+        "wall_s": outcome.wall_s,
+        "ticks_per_s": outcome.ticks_per_s,
+        "fell": outcome.fell_at.is_some(),
+        "fall_time_s": outcome.fell_at,
+        "telemetry_dropped": observer.queue.dropped,
+        "link": link,
+        // Where the loop's time goes besides the tick (`tick_us`): read (waiting for the bridge
+        // included) and write; in process, read = one period of physics + the State conversion.
+        "loop_us": { "read": outcome.read_us, "write": outcome.write_us, "in_process": in_process },
+        "bridge": { "kind": cfg.bridge.kind, "mode": d.mode, "sim_dt": d.sim_dt, "control_dt": d.control_dt,
+                    "fixed_base": d.fixed_base },
     });
-    Ok((end, stats, extra))
+    Ok((outcome.end, stats, extra))
 }
 
 /// `summary.json`.

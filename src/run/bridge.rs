@@ -1,11 +1,17 @@
-//! The MuJoCo bridge as a child process of `stride run`: started with the
-//! run's settings, its output kept in the run folder, killed when the run
-//! ends (also on Ctrl-C and on panic, through `Drop`).
+//! The bridges `stride run` talks to over zenoh: the MuJoCo bridge as a
+//! child process (started with the run's settings, its output kept in the
+//! run folder, killed when the run ends — also on Ctrl-C and on panic,
+//! through `Drop`), or an external one; either way a [`SpawnedBridge`], the
+//! runner's `Bridge`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
 use stride_core::config::run::{BridgeMode, RunConfig};
 use stride_core::robot::Robot;
+use stride_core::runner::{Bridge, BridgeDescription, Liveness, ReadError};
+use stride_core::wire::State;
+use stride_zenoh::{BridgeInfo, BridgeLink, RemoteBridge};
 
 /// A running bridge process.
 pub struct BridgeProcess {
@@ -104,5 +110,61 @@ impl Drop for BridgeProcess {
             let _ = self.child.kill();
         }
         let _ = self.child.wait();
+    }
+}
+
+/// A bridge over zenoh, and its process when `stride run` started it (its
+/// exit is the first sign that it is gone).
+pub struct SpawnedBridge {
+    // Dropped first: the link closes before the process is killed.
+    remote: RemoteBridge,
+    process: Option<BridgeProcess>,
+}
+
+impl SpawnedBridge {
+    /// Waits up to 60 s for the bridge to announce itself on `bridge/info`
+    /// (failing early if `process` exits; `log` is where it writes).
+    pub fn connect(link: BridgeLink, mut process: Option<BridgeProcess>, log: &Path) -> Result<Self, String> {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        let info: BridgeInfo = loop {
+            match link.bridge_info(Duration::from_millis(500)) {
+                Ok(info) => break info,
+                Err(_) if Instant::now() < deadline => {
+                    if let Some(status) = process.as_mut().and_then(|b| b.exited()) {
+                        return Err(format!(
+                            "the MuJoCo bridge exited ({status}) before it was ready; see {}",
+                            log.display()
+                        ));
+                    }
+                }
+                Err(e) => {
+                    return Err(format!("no bridge answered on {} within 60 s: {e}", link.keys().bridge_info()));
+                }
+            }
+        };
+        Ok(SpawnedBridge { remote: RemoteBridge::new(link, &info), process })
+    }
+
+    pub fn link(&self) -> &BridgeLink {
+        self.remote.link()
+    }
+}
+
+impl Bridge for SpawnedBridge {
+    fn description(&self) -> &BridgeDescription {
+        self.remote.description()
+    }
+    fn read(&mut self, out: &mut State, timeout: Duration) -> Result<(), ReadError> {
+        self.remote.read(out, timeout)
+    }
+    fn write(&mut self, command: &stride_core::wire::Command) -> Result<(), String> {
+        self.remote.write(command)
+    }
+    /// Gone when the process exited, or when its liveliness token vanished.
+    fn liveness(&mut self) -> Liveness {
+        match self.process.as_mut().and_then(|p| p.exited()) {
+            Some(status) => Liveness::Gone(format!("its process exited ({status})")),
+            None => self.remote.liveness(),
+        }
     }
 }

@@ -9,6 +9,9 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 use stride_core::plugin::{StageEntry, StaticRegistry, TaskEntry};
 
+/// The `--set` that runs MuJoCo in the controller's process (the fast path for long runs).
+pub const IN_PROCESS: &str = "bridge.kind=\"mujoco_inprocess\"";
+
 pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }

@@ -19,11 +19,13 @@
 )]
 #[rustfmt::skip]
 mod bindings;
+pub mod bridge;
 pub mod convention;
 pub mod mj;
 pub mod robot;
 pub mod sim;
 
+pub use bridge::InProcessBridge;
 pub use mj::Library;
 pub use robot::RobotFolder;
 pub use sim::{Push, Sim, SimConfig};

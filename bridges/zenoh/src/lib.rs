@@ -7,7 +7,8 @@
 //!   listens on loopback only, peer mode, multicast scouting off;
 //!   [`open_session_on_free_ports`] gives `tcp/HOST:0` endpoints (the default)
 //!   a free port first, so that several controllers run side by side.
-//! - [`BridgeLink`]: the controller's side of the bridge protocol.
+//! - [`BridgeLink`]: the controller's side of the bridge protocol; [`RemoteBridge`]: the
+//!   same as the runner's `Bridge`.
 //! - [`TelemetryPublisher`] / [`TelemetrySubscriber`]: telemetry off the tick
 //!   thread, and the monitor's end.
 //! - [`CmdVelSubscriber`], [`ConfigQueryable`], [`fetch_config`]: the small
@@ -19,6 +20,7 @@
 mod config;
 mod latest;
 mod link;
+mod remote;
 mod services;
 mod telemetry;
 
@@ -27,6 +29,7 @@ pub use config::{
     zenoh_config,
 };
 pub use link::{BridgeInfo, BridgeLink, LinkStats};
+pub use remote::RemoteBridge;
 pub use services::{BridgeEvents, CmdVelSubscriber, ConfigQueryable, fetch_bridge_info, fetch_config};
 pub use stride_core::wire;
 pub use telemetry::{TelemetryPublisher, TelemetryStats, TelemetrySubscriber};

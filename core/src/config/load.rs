@@ -2,7 +2,7 @@
 //! typed [`RunConfig`], and the effective text that is saved with a run.
 
 use super::error::{ConfigError, parse_toml_str};
-use super::run::RunConfig;
+use super::run::{BridgeKind, BridgeMode, RunConfig};
 use std::path::{Path, PathBuf};
 
 /// A config as it will run.
@@ -36,8 +36,14 @@ pub fn load_run_config(path: &Path, overrides: &[String]) -> Result<LoadedConfig
             toml::to_string(&table).map_err(|e| ConfigError::at_key(path, "", e.to_string()))?
         )
     };
-    let config = parse_toml_str(&text, path)
-        .map_err(|e| if overrides.is_empty() { e } else { relocate(e, &original, overrides) })?;
+    let locate = |e: ConfigError| if overrides.is_empty() { e } else { relocate(e, &original, overrides) };
+    let config: RunConfig = parse_toml_str(&text, path).map_err(locate)?;
+    if config.bridge.kind == BridgeKind::MujocoInprocess && config.bridge.mode == BridgeMode::Realtime {
+        let message = "bridge.kind = \"mujoco_inprocess\" is lockstep only: real time needs a bridge on its own \
+                       clock (bridge.kind = \"mujoco\")";
+        let e = ConfigError::at_key(path, "bridge.mode", message);
+        return Err(if overrides.is_empty() { e.located(&text) } else { locate(e) });
+    }
     Ok(LoadedConfig { path: path.to_path_buf(), text, config })
 }
 
@@ -147,6 +153,24 @@ mod tests {
             .unwrap();
         let e = load_run_config(&path, &["duration_s=2.0".into()]).unwrap_err();
         assert_eq!((e.line, e.key.as_str()), (6, "bridge.kindd"), "{e}");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn the_in_process_bridge_refuses_real_time_at_the_key() {
+        let dir = std::env::temp_dir().join(format!("stride-load-rt-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("c.toml");
+        let text = "robot = \"r\"\nrate_hz = 1000.0\nstages = []\n\n[bridge]\nkind = \"mujoco_inprocess\"\nmode = \"realtime\"\n";
+        std::fs::write(&path, text).unwrap();
+        let e = load_run_config(&path, &[]).unwrap_err();
+        assert_eq!((e.line, e.key.as_str()), (7, "bridge.mode"), "{e}");
+        assert!(e.message.contains("lockstep only"), "{e}");
+        // `stride run --realtime` is an override: the error names it.
+        std::fs::write(&path, &text.replace("mode = \"realtime\"\n", "")).unwrap();
+        let e = load_run_config(&path, &["bridge.mode=\"realtime\"".into()]).unwrap_err();
+        assert!(e.message.ends_with("(from --set bridge.mode=\"realtime\")"), "{e}");
+        assert!(load_run_config(&path, &[]).is_ok());
         let _ = std::fs::remove_dir_all(dir);
     }
 

@@ -45,7 +45,8 @@ fn default_duration() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct BridgeConfig {
     /// "mujoco": `stride run` starts the MuJoCo bridge itself; "external": a
-    /// bridge started separately (hardware, or a simulator on another host).
+    /// bridge started separately (hardware, or a simulator on another host);
+    /// "mujoco_inprocess": MuJoCo stepped in the controller's process.
     #[serde(default = "default_bridge_kind")]
     pub kind: BridgeKind,
     /// "lockstep" (the simulator steps when the command arrives: deterministic)
@@ -103,8 +104,12 @@ fn default_lockstep_timeout() -> f64 {
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum BridgeKind {
+    /// `stride run` starts the Python MuJoCo bridge and talks to it over zenoh.
     Mujoco,
+    /// A bridge started separately (hardware, a remote simulator), over zenoh.
     External,
+    /// MuJoCo stepped in the controller's process (`stride-mujoco-inprocess`), lockstep only.
+    MujocoInprocess,
 }
 
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
@@ -309,9 +314,9 @@ pub const SCHEMA: &[SchemaKey] = &[
     key("duration_s", "float", "10.0", "run length [s]; `stride run --duration` overrides"),
     key(
         "bridge.kind",
-        "\"mujoco\" | \"external\"",
+        "\"mujoco\" | \"external\" | \"mujoco_inprocess\"",
         "\"mujoco\"",
-        "mujoco: stride run starts the MuJoCo bridge; external: a bridge started separately",
+        "mujoco: stride run starts the MuJoCo bridge (Python, over zenoh); external: a bridge started separately; mujoco_inprocess: MuJoCo in the controller's process (lockstep only)",
     ),
     key(
         "bridge.mode",

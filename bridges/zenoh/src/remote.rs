@@ -1,0 +1,54 @@
+//! [`RemoteBridge`]: a bridge on the other side of zenoh (the Python MuJoCo
+//! bridge, a remote simulator, hardware) as the runner's [`Bridge`].
+
+use crate::{BridgeInfo, BridgeLink, TransportError};
+use std::time::Duration;
+use stride_core::runner::{Bridge, BridgeDescription, Liveness, ReadError};
+use stride_core::wire::{Command, State};
+
+/// The [`BridgeLink`] to a bridge that has announced itself.
+pub struct RemoteBridge {
+    link: BridgeLink,
+    description: BridgeDescription,
+}
+
+impl RemoteBridge {
+    /// `link`, to the bridge whose `bridge/info` answer was `info`.
+    pub fn new(link: BridgeLink, info: &BridgeInfo) -> Self {
+        let description = BridgeDescription {
+            robot: info.robot.clone(),
+            joint_names: info.joint_names.clone(),
+            sim_dt: info.sim_dt,
+            control_dt: info.control_dt,
+            mode: info.mode.clone(),
+            fixed_base: info.fixed_base,
+        };
+        RemoteBridge { link, description }
+    }
+
+    pub fn link(&self) -> &BridgeLink {
+        &self.link
+    }
+}
+
+impl Bridge for RemoteBridge {
+    fn description(&self) -> &BridgeDescription {
+        &self.description
+    }
+
+    fn read(&mut self, out: &mut State, timeout: Duration) -> Result<(), ReadError> {
+        self.link.recv_state(out, timeout).map_err(|e| match e {
+            TransportError::Timeout(t) => ReadError::Timeout(t),
+            e => ReadError::Failed(e.to_string()),
+        })
+    }
+
+    fn write(&mut self, command: &Command) -> Result<(), String> {
+        self.link.send_command(command).map_err(|e| e.to_string())
+    }
+
+    /// Alive while the bridge's liveliness token (`alive/bridge`) is present.
+    fn liveness(&mut self) -> Liveness {
+        if self.link.bridge_alive() { Liveness::Alive } else { Liveness::Gone("its liveliness token is gone".into()) }
+    }
+}

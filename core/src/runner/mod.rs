@@ -1,0 +1,311 @@
+//! The run loop, over any [`Bridge`]: the controller's tick as ros2_control
+//! runs it, **read** (the newest state, waiting at most the watchdog time)
+//! → **update** (the [`Controller`]'s stages, with what the scenario asks at
+//! the state's time) → **write** (the sanitised command), until the
+//! scenario's end, a fault or an interrupt.
+//!
+//! Around the tick the runner owns what every host needs and none should
+//! copy: the scenario clock, the watchdog (a silent bridge is a fault, a slow
+//! one in lockstep is waited for while it is alive), fall detection
+//! (`[safety]`), safe mode held long enough for the damping command to reach
+//! the motors, and the [events](RunEvent) a run records. What a host adds —
+//! telemetry, a progress bar, a live velocity command — it adds through an
+//! [`Observer`].
+//!
+//! Lifecycle: the caller builds the controller and calls `start` (so a stage
+//! that cannot start fails before a simulator is spawned), [`run`] ticks, the
+//! caller calls `stop` and writes the summary.
+
+mod bridge;
+
+pub use bridge::{Bridge, BridgeDescription, Liveness, ReadError};
+
+use crate::config::run::{BridgeMode, PushConfig, RunConfig, SafetyConfig};
+use crate::control::OperatorCommand;
+use crate::scheduler::safety::Fault;
+use crate::scheduler::timing::{LatencyHistogram, LatencySummary};
+use crate::scheduler::{Controller, Scenario};
+use crate::wire::{State, schema_hash};
+use std::time::{Duration, Instant};
+
+/// How ticks are paced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TickMode {
+    /// The bridge steps when the command arrives (deterministic). A read
+    /// waits up to `wait` while the bridge is alive.
+    Lockstep { wait: Duration },
+    /// The runner ticks once per `period` on its own clock (real time); a
+    /// read takes the newest state, waiting at most the watchdog.
+    Periodic { period: Duration },
+}
+
+/// What the runner needs from the run's config.
+#[derive(Clone, Debug)]
+pub struct RunnerConfig {
+    pub mode: TickMode,
+    /// No state for this long, and the bridge is gone or not in lockstep → fault.
+    pub watchdog: Duration,
+    /// The run ends at the first state stamped within half a period of this [s].
+    pub duration_s: f64,
+    pub rate_hz: f64,
+    pub scenario: Scenario,
+    /// Pushes, reported as [`RunEvent::Push`] when their time comes (the bridge applies them).
+    pub pushes: Vec<PushConfig>,
+    /// Fall thresholds; `None` with a welded base.
+    pub falls: Option<SafetyConfig>,
+    /// How long safe mode's damping is sent before the loop ends [s].
+    pub safe_mode_hold_s: f64,
+}
+
+impl RunnerConfig {
+    /// From `[bridge]`, `[scenario]`, `[safety]`, `rate_hz` and `duration_s`.
+    pub fn from_run(cfg: &RunConfig) -> Self {
+        let watchdog = Duration::from_secs_f64(cfg.bridge.watchdog_ms / 1000.0);
+        let mode = match cfg.bridge.mode {
+            BridgeMode::Lockstep => TickMode::Lockstep {
+                wait: Duration::from_secs_f64(cfg.bridge.lockstep_timeout_ms.max(cfg.bridge.watchdog_ms) / 1000.0),
+            },
+            BridgeMode::Realtime => TickMode::Periodic { period: Duration::from_secs_f64(1.0 / cfg.rate_hz) },
+        };
+        RunnerConfig {
+            mode,
+            watchdog,
+            duration_s: cfg.duration_s,
+            rate_hz: cfg.rate_hz,
+            scenario: Scenario::new(cfg.scenario.clone()),
+            pushes: cfg.scenario.push.clone(),
+            falls: (!cfg.bridge.fixed_base).then(|| cfg.safety.clone()),
+            safe_mode_hold_s: 0.1,
+        }
+    }
+}
+
+/// Something worth recording that happened during the run (rare: never more
+/// than a few per run, so handing one over may allocate).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum RunEvent {
+    /// The scenario's push number `index` began (at the state's time `time_s`).
+    Push { index: usize, time_s: f64, force_n: [f64; 3], duration_s: f64 },
+    /// A fault: safe mode from here on.
+    Fault(Fault),
+}
+
+/// The host's hooks into the loop. Each is called from the tick and must
+/// neither block nor allocate (a [`RunEvent`] is the exception).
+pub trait Observer {
+    /// A live velocity command `[v_x, v_y, yaw rate]` if one is fresh (e.g. `cmd_vel` over zenoh).
+    fn operator_velocity(&mut self) -> Option<[f64; 3]> {
+        None
+    }
+    /// After each tick's write (telemetry, progress).
+    fn after_tick(&mut self, _controller: &Controller, _state: &State, _operator: &OperatorCommand) {}
+    /// A run event.
+    fn event(&mut self, _event: &RunEvent) {}
+    /// Whether the user asked to stop (checked before each read).
+    fn interrupted(&self) -> bool {
+        false
+    }
+}
+
+/// An observer that adds nothing.
+pub struct NoObserver;
+impl Observer for NoObserver {}
+
+/// Why the loop ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum End {
+    /// The scenario's duration was reached.
+    Completed,
+    /// The observer asked to stop.
+    Interrupted,
+    /// A fault, after safe mode's hold (or at once when the bridge is gone).
+    Faulted,
+}
+
+/// What [`run`] reports besides the controller's own record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOutcome {
+    pub end: End,
+    /// The state time at which the robot fell, if it did [s].
+    pub fell_at: Option<f64>,
+    /// Time of the last state [s].
+    pub last_time: f64,
+    pub wall_s: f64,
+    /// Ticks per wall-clock second.
+    pub ticks_per_s: f64,
+    /// Wall time of each **read** (waiting for the bridge included) and **write**; the
+    /// tick's own time is the controller's `tick_timing`.
+    pub read_us: LatencySummary,
+    pub write_us: LatencySummary,
+}
+
+/// Why a run could not begin.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RunnerError {
+    #[error("the bridge's joints {bridge:?} differ from the robot's {robot:?}")]
+    JointsDiffer { bridge: Vec<String>, robot: Vec<String> },
+}
+
+/// Tilt of the base from upright: the angle between its z axis and the world's.
+pub fn tilt(q: &[f64]) -> f64 {
+    let r = crate::spatial::quat_to_matrix(q[3], q[4], q[5], q[6]);
+    r[(2, 2)].clamp(-1.0, 1.0).acos()
+}
+
+/// Runs `controller` (already started) against `bridge` until the scenario
+/// ends, a fault has been held for [`RunnerConfig::safe_mode_hold_s`], the
+/// bridge is gone, or `observer` interrupts. Faults are recorded in the
+/// controller (safe mode) and reported as events.
+pub fn run(
+    controller: &mut Controller,
+    bridge: &mut dyn Bridge,
+    config: &RunnerConfig,
+    observer: &mut dyn Observer,
+) -> Result<RunOutcome, RunnerError> {
+    let robot_joints: Vec<String> = controller.robot.model.actuated_joint_names().map(str::to_string).collect();
+    if bridge.description().joint_names != robot_joints {
+        return Err(RunnerError::JointsDiffer {
+            bridge: bridge.description().joint_names.clone(),
+            robot: robot_joints,
+        });
+    }
+    let schema = schema_hash(&robot_joints);
+    let m = &controller.robot.model;
+    let mut state = State::with_dims(m.nq, m.nv, controller.robot.joints.len(), 0);
+    let wall_start = Instant::now();
+    let mut next_tick = wall_start;
+    let mut pushes_reported = 0;
+    let mut faults_reported = controller.faults.len();
+    let mut fell_at = None;
+    let mut safe_since: Option<f64> = None;
+    let mut last_time = 0.0;
+    let (mut read_timing, mut write_timing) = (LatencyHistogram::new(), LatencyHistogram::new());
+    let end = loop {
+        if observer.interrupted() {
+            break End::Interrupted;
+        }
+        if let TickMode::Periodic { period } = config.mode {
+            next_tick += period;
+            if let Some(rest) = next_tick.checked_duration_since(Instant::now()) {
+                std::thread::sleep(rest);
+            }
+        }
+        // read
+        let t_read = Instant::now();
+        let read = read_state(bridge, &mut state, config, controller.ticks, last_time);
+        read_timing.record(t_read.elapsed().as_nanos() as u64);
+        if let Err(fault) = read {
+            controller.enter_safe_mode(fault);
+            report_faults(controller, &mut faults_reported, observer);
+            break End::Faulted;
+        }
+        last_time = state.stamp;
+        while let Some(p) = config.pushes.get(pushes_reported).filter(|p| p.at_s <= state.stamp) {
+            observer.event(&RunEvent::Push {
+                index: pushes_reported,
+                time_s: state.stamp,
+                force_n: p.force_n,
+                duration_s: p.duration_s,
+            });
+            pushes_reported += 1;
+        }
+        // update
+        let operator = config.scenario.operator_at(state.stamp, observer.operator_velocity());
+        controller.update(&state, operator);
+        // write
+        let cmd = &mut controller.frame.command;
+        cmd.answers_tick = state.tick;
+        cmd.stamp = state.stamp;
+        cmd.schema = schema;
+        let t_write = Instant::now();
+        let written = bridge.write(cmd);
+        write_timing.record(t_write.elapsed().as_nanos() as u64);
+        if let Err(message) = written {
+            let fault = Fault { tick: controller.ticks, time_s: state.stamp, source: "transport".into(), message };
+            controller.enter_safe_mode(fault);
+        }
+        observer.after_tick(controller, &state, &operator);
+        if let Some(safety) = &config.falls
+            && fell_at.is_none()
+            && (state.q[2] < safety.min_base_height || tilt(&state.q) > safety.max_tilt)
+        {
+            fell_at = Some(state.stamp);
+            controller.enter_safe_mode(Fault {
+                tick: controller.ticks,
+                time_s: state.stamp,
+                source: "fall".into(),
+                message: format!("the robot fell (base height {:.3} m, tilt {:.2} rad)", state.q[2], tilt(&state.q)),
+            });
+        }
+        report_faults(controller, &mut faults_reported, observer);
+        if controller.safe_mode {
+            // Let the damping command reach the motors, then stop.
+            let since = *safe_since.get_or_insert(state.stamp);
+            if state.stamp - since >= config.safe_mode_hold_s {
+                break End::Faulted;
+            }
+        }
+        if state.stamp + 0.5 / config.rate_hz >= config.duration_s {
+            break End::Completed;
+        }
+    };
+    let wall_s = wall_start.elapsed().as_secs_f64();
+    Ok(RunOutcome {
+        end,
+        fell_at,
+        last_time,
+        wall_s,
+        ticks_per_s: controller.ticks as f64 / wall_s.max(1e-9),
+        read_us: read_timing.summary(),
+        write_us: write_timing.summary(),
+    })
+}
+
+/// Hands the faults recorded since the last call to the observer.
+fn report_faults(controller: &Controller, reported: &mut usize, observer: &mut dyn Observer) {
+    for f in &controller.faults[*reported..] {
+        observer.event(&RunEvent::Fault(f.clone()));
+    }
+    *reported = controller.faults.len();
+}
+
+/// **read** with the watchdog: waits in slices of the watchdog time; a
+/// timeout is a fault once the bridge is gone, when not in lockstep, or when
+/// lockstep's wait is used up.
+fn read_state(
+    bridge: &mut dyn Bridge,
+    state: &mut State,
+    config: &RunnerConfig,
+    tick: u64,
+    time_s: f64,
+) -> Result<(), Fault> {
+    let start = Instant::now();
+    let wait = match config.mode {
+        TickMode::Lockstep { wait } => wait,
+        TickMode::Periodic { .. } => config.watchdog,
+    };
+    let fault = |source: &str, message: String| Fault { tick, time_s, source: source.into(), message };
+    let ms = config.watchdog.as_millis();
+    loop {
+        match bridge.read(state, config.watchdog) {
+            Ok(()) => return Ok(()),
+            Err(ReadError::Timeout(_)) => {
+                if let Liveness::Gone(why) = bridge.liveness() {
+                    return Err(fault("watchdog", format!("no state from the bridge within {ms} ms: {why}")));
+                }
+                if start.elapsed() >= wait {
+                    return Err(fault(
+                        "watchdog",
+                        format!("no state from the bridge within {} ms (it is still alive)", wait.as_millis()),
+                    ));
+                }
+            }
+            Err(ReadError::Failed(message)) => return Err(fault("transport", message)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,247 @@
+//! The runner against a test double: a bridge that serves the robot's
+//! standing state one control period apart and records what it is sent.
+
+use super::*;
+use crate::config::run::ScenarioConfig;
+use crate::robot::Robot;
+use crate::wire::{Command, CommandMode};
+use std::path::Path;
+
+/// A scripted bridge: state `k` is the standing posture at `k · dt`, with the
+/// base height from `height(k)`; reads listed in `silent` time out;
+/// `gone_after` ends liveliness after that many reads.
+struct ScriptedBridge {
+    description: BridgeDescription,
+    standing: Vec<f64>,
+    nv: usize,
+    dt: f64,
+    reads: u64,
+    tick: u64,
+    silent: Vec<u64>,
+    gone_after: Option<u64>,
+    height: fn(u64) -> f64,
+    commands: Vec<Command>,
+}
+
+impl ScriptedBridge {
+    fn new(robot: &Robot, dt: f64) -> Self {
+        ScriptedBridge {
+            description: BridgeDescription {
+                robot: robot.name.clone(),
+                joint_names: robot.model.actuated_joint_names().map(str::to_string).collect(),
+                sim_dt: dt,
+                control_dt: dt,
+                mode: "lockstep".into(),
+                fixed_base: false,
+            },
+            standing: robot.standing_q.iter().copied().collect(),
+            nv: robot.model.nv,
+            dt,
+            reads: 0,
+            tick: 0,
+            silent: Vec::new(),
+            gone_after: None,
+            height: |_| f64::NAN,
+            commands: Vec::new(),
+        }
+    }
+}
+
+impl Bridge for ScriptedBridge {
+    fn description(&self) -> &BridgeDescription {
+        &self.description
+    }
+    fn read(&mut self, out: &mut State, timeout: Duration) -> Result<(), ReadError> {
+        self.reads += 1;
+        if self.gone_after.is_some_and(|n| self.reads > n) || self.silent.contains(&self.reads) {
+            // As a real bridge: nothing for the whole wait.
+            std::thread::sleep(timeout);
+            return Err(ReadError::Timeout(timeout));
+        }
+        out.q.copy_from_slice(&self.standing);
+        let h = (self.height)(self.tick);
+        if h.is_finite() {
+            out.q[2] = h;
+        }
+        out.v.iter_mut().for_each(|x| *x = 0.0);
+        debug_assert_eq!(out.v.len(), self.nv);
+        out.tick = self.tick;
+        out.stamp = self.tick as f64 * self.dt;
+        self.tick += 1;
+        Ok(())
+    }
+    fn write(&mut self, command: &Command) -> Result<(), String> {
+        self.commands.push(command.clone());
+        Ok(())
+    }
+    fn liveness(&mut self) -> Liveness {
+        match self.gone_after {
+            Some(n) if self.reads > n => Liveness::Gone("its process exited (test)".into()),
+            _ => Liveness::Alive,
+        }
+    }
+}
+
+fn robot() -> Robot {
+    Robot::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/point_foot")).unwrap()
+}
+
+fn config(duration_s: f64) -> RunnerConfig {
+    RunnerConfig {
+        mode: TickMode::Lockstep { wait: Duration::from_millis(30) },
+        watchdog: Duration::from_millis(5),
+        duration_s,
+        rate_hz: 100.0,
+        scenario: Scenario::new(ScenarioConfig::default()),
+        pushes: Vec::new(),
+        falls: Some(SafetyConfig { min_base_height: 0.3, max_tilt: 1.0 }),
+        // Not a multiple of the period, so float rounding cannot move the end by a tick.
+        safe_mode_hold_s: 0.045,
+    }
+}
+
+#[derive(Default)]
+struct Recorder {
+    events: Vec<RunEvent>,
+    ticks_seen: u64,
+    stop_after: Option<u64>,
+}
+
+impl Observer for Recorder {
+    fn after_tick(&mut self, _c: &Controller, _s: &State, _o: &OperatorCommand) {
+        self.ticks_seen += 1;
+    }
+    fn event(&mut self, event: &RunEvent) {
+        self.events.push(event.clone());
+    }
+    fn interrupted(&self) -> bool {
+        self.stop_after.is_some_and(|n| self.ticks_seen >= n)
+    }
+}
+
+fn controller(robot: Robot) -> Controller {
+    Controller::new(robot, Vec::new(), 100.0)
+}
+
+#[test]
+fn a_run_answers_every_state_until_the_duration() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    let mut c = controller(robot);
+    let mut obs = Recorder::default();
+    let out = run(&mut c, &mut bridge, &config(0.5), &mut obs).unwrap();
+    assert_eq!(out.end, End::Completed);
+    // States at 0, 0.01, …, 0.5: the one within half a period of the duration is the last answered.
+    assert_eq!(c.ticks, 51);
+    assert_eq!(obs.ticks_seen, 51);
+    assert_eq!(bridge.commands.len(), 51);
+    for (k, cmd) in bridge.commands.iter().enumerate() {
+        assert_eq!(cmd.answers_tick, k as u64);
+        assert!((cmd.stamp - k as f64 * 0.01).abs() < 1e-12);
+    }
+    assert!(out.fell_at.is_none() && obs.events.is_empty() && c.faults.is_empty());
+}
+
+#[test]
+fn a_slow_bridge_in_lockstep_is_waited_for_while_alive() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    // Reads 3 and 4 time out (2 × 5 ms < the 30 ms lockstep wait): the same tick, not a fault.
+    bridge.silent = vec![3, 4];
+    let mut c = controller(robot);
+    let out = run(&mut c, &mut bridge, &config(0.1), &mut NoObserver).unwrap();
+    assert_eq!(out.end, End::Completed);
+    assert!(c.faults.is_empty(), "{:?}", c.faults);
+    assert_eq!(c.ticks, 11);
+}
+
+#[test]
+fn a_gone_bridge_is_a_watchdog_fault_with_its_reason() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    bridge.gone_after = Some(7);
+    let mut c = controller(robot);
+    let mut obs = Recorder::default();
+    let out = run(&mut c, &mut bridge, &config(1.0), &mut obs).unwrap();
+    assert_eq!(out.end, End::Faulted);
+    assert_eq!(c.ticks, 7);
+    assert!(c.safe_mode);
+    assert_eq!(c.faults.len(), 1);
+    assert_eq!(c.faults[0].source, "watchdog");
+    assert!(c.faults[0].message.contains("its process exited (test)"), "{}", c.faults[0].message);
+    assert_eq!(obs.events, vec![RunEvent::Fault(c.faults[0].clone())]);
+}
+
+#[test]
+fn a_silent_live_bridge_faults_when_the_lockstep_wait_is_used_up() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    bridge.silent = (3..1000).collect();
+    let mut c = controller(robot);
+    let out = run(&mut c, &mut bridge, &config(1.0), &mut NoObserver).unwrap();
+    assert_eq!(out.end, End::Faulted);
+    assert_eq!(c.ticks, 2);
+    assert!(c.faults[0].message.contains("still alive"), "{}", c.faults[0].message);
+}
+
+#[test]
+fn a_fall_enters_safe_mode_and_damping_is_sent_for_the_hold() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    // Standing until tick 20, then the base drops below min_base_height.
+    bridge.height = |k| if k < 20 { f64::NAN } else { 0.2 };
+    let mut c = controller(robot);
+    let mut obs = Recorder::default();
+    let out = run(&mut c, &mut bridge, &config(1.0), &mut obs).unwrap();
+    assert_eq!(out.end, End::Faulted);
+    assert!((out.fell_at.unwrap() - 0.20).abs() < 1e-12);
+    assert_eq!(c.faults[0].source, "fall");
+    // The fall is seen after tick 20's write; damping from tick 21 until 0.045 s after the fall.
+    assert_eq!(bridge.commands.len(), 26);
+    assert!(bridge.commands[..21].iter().all(|cmd| cmd.mode != CommandMode::Damping));
+    assert!(
+        bridge.commands[21..].iter().all(|cmd| cmd.mode == CommandMode::Damping && cmd.kp.iter().all(|&k| k == 0.0))
+    );
+    assert!(matches!(&obs.events[..], [RunEvent::Fault(f)] if f.source == "fall"));
+}
+
+#[test]
+fn a_welded_base_never_falls() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    bridge.height = |_| 0.2;
+    let mut c = controller(robot);
+    let cfg = RunnerConfig { falls: None, ..config(0.2) };
+    let out = run(&mut c, &mut bridge, &cfg, &mut NoObserver).unwrap();
+    assert_eq!(out.end, End::Completed);
+    assert!(c.faults.is_empty());
+}
+
+#[test]
+fn pushes_are_reported_when_their_time_comes_and_interrupts_stop_the_loop() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    let mut c = controller(robot);
+    let push = |at_s| PushConfig { at_s, force_n: [10.0, 0.0, 0.0], duration_s: 0.1, body: None };
+    let cfg = RunnerConfig { pushes: vec![push(0.05), push(0.3)], ..config(1.0) };
+    let mut obs = Recorder { stop_after: Some(20), ..Recorder::default() };
+    let out = run(&mut c, &mut bridge, &cfg, &mut obs).unwrap();
+    assert_eq!(out.end, End::Interrupted);
+    assert_eq!(c.ticks, 20);
+    match &obs.events[..] {
+        [RunEvent::Push { index: 0, time_s, .. }] => assert!((time_s - 0.05).abs() < 1e-12),
+        other => panic!("expected one push event, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_bridge_with_other_joints_is_refused_before_the_first_tick() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    bridge.description.joint_names.swap(0, 1);
+    let mut c = controller(robot);
+    let err = run(&mut c, &mut bridge, &config(1.0), &mut NoObserver).unwrap_err();
+    assert!(matches!(err, RunnerError::JointsDiffer { .. }));
+    assert_eq!(c.ticks, 0);
+    assert!(bridge.commands.is_empty());
+}
