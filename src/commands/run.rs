@@ -137,11 +137,13 @@ impl Backend {
 }
 
 /// What `stride run` adds to the runner's loop: the live `cmd_vel`, telemetry into its
-/// queue, the progress bar, Ctrl-C, and the run's events (kept for `events.jsonl`;
+/// queue (lossless in lockstep, dropping rather than waiting in real time), the progress bar, Ctrl-C, and the run's events (kept for `events.jsonl`;
 /// faults also go to monitors on `<robot>/controller/event`).
 struct CliObserver<'a> {
     cmd_vel: &'a CmdVelSubscriber,
     queue: TelemetryQueue,
+    /// Lockstep: every tick is logged (the tick waits for the telemetry thread rather than drop).
+    lockstep: bool,
     progress: Option<ProgressBar>,
     interrupted: Arc<AtomicBool>,
     session: &'a stride_zenoh::zenoh::Session,
@@ -158,7 +160,12 @@ impl Observer for CliObserver<'_> {
     }
 
     fn after_tick(&mut self, controller: &Controller, state: &State, operator: &OperatorCommand) {
-        self.queue.push(|s| controller.fill_telemetry(state, operator, s));
+        let fill = |s: &mut _| controller.fill_telemetry(state, operator, s);
+        if self.lockstep {
+            self.queue.push_waiting(fill)
+        } else {
+            self.queue.push(fill)
+        }
         if let Some(bar) = &self.progress
             && controller.ticks.is_multiple_of(100)
         {
@@ -299,6 +306,7 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
     let mut observer = CliObserver {
         cmd_vel: &cmd_vel,
         queue,
+        lockstep: cfg.bridge.mode == BridgeMode::Lockstep,
         progress,
         interrupted,
         session: &session,

@@ -188,8 +188,13 @@ pub fn run(
         }
         if let TickMode::Periodic { period } = config.mode {
             next_tick += period;
-            if let Some(rest) = next_tick.checked_duration_since(Instant::now()) {
-                std::thread::sleep(rest);
+            let now = Instant::now();
+            match next_tick.checked_duration_since(now) {
+                Some(rest) => std::thread::sleep(rest),
+                // More than a period late (an overrun): tick now and keep the period from here,
+                // rather than catching up with a burst of ticks.
+                None if now - next_tick > period => next_tick = now,
+                None => {}
             }
         }
         // read

@@ -245,3 +245,17 @@ fn a_bridge_with_other_joints_is_refused_before_the_first_tick() {
     assert_eq!(c.ticks, 0);
     assert!(bridge.commands.is_empty());
 }
+
+#[test]
+fn periodic_mode_ticks_no_faster_than_its_period() {
+    let robot = robot();
+    let mut bridge = ScriptedBridge::new(&robot, 0.01);
+    bridge.description.mode = "realtime".into();
+    let mut c = controller(robot);
+    let cfg = RunnerConfig { mode: TickMode::Periodic { period: Duration::from_millis(2) }, ..config(0.1) };
+    let out = run(&mut c, &mut bridge, &cfg, &mut NoObserver).unwrap();
+    assert_eq!((out.end, c.ticks), (End::Completed, 11));
+    // Sleeping never ends early, so 11 ticks 2 ms apart take at least 20 ms, however loaded the machine
+    // (a lower bound only: an upper one would measure the machine).
+    assert!(out.wall_s >= 0.020, "{} s", out.wall_s);
+}

@@ -83,7 +83,23 @@ pub fn telemetry_queue(capacity: usize, template: &TelemetrySample) -> (Telemetr
 }
 
 impl TelemetryQueue {
-    /// Fills a free sample with `fill` and queues it; never blocks.
+    /// Fills a free sample with `fill` and queues it, waiting for the consumer when the queue
+    /// is full: for lockstep runs, where nothing waits on the wall clock and every tick is to
+    /// be logged. Counts a drop only when the consumer is gone.
+    pub fn push_waiting(&mut self, fill: impl FnOnce(&mut TelemetrySample)) {
+        match self.free.recv() {
+            Ok(mut sample) => {
+                fill(&mut sample);
+                if self.filled.send(sample).is_err() {
+                    self.dropped += 1;
+                }
+            }
+            Err(_) => self.dropped += 1,
+        }
+    }
+
+    /// Fills a free sample with `fill` and queues it; never blocks (real time: a sample the
+    /// consumer has no room for is dropped and counted).
     pub fn push(&mut self, fill: impl FnOnce(&mut TelemetrySample)) {
         match self.free.try_recv() {
             Ok(mut sample) => {
@@ -109,5 +125,38 @@ impl TelemetrySink {
     /// Returns a sample to the pool.
     pub fn recycle(&self, sample: Box<TelemetrySample>) {
         let _ = self.free.try_send(sample);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn waiting_pushes_lose_nothing_and_non_waiting_ones_drop_when_full() {
+        let template = TelemetrySample::sized(7, 6, 0, 0, 1);
+        let (mut queue, sink) = telemetry_queue(2, &template);
+        let consumer = std::thread::spawn(move || {
+            let mut ticks = Vec::new();
+            while let Ok(s) = sink.recv_timeout(std::time::Duration::from_secs(5)) {
+                ticks.push(s.tick);
+                std::thread::sleep(std::time::Duration::from_micros(200));
+                sink.recycle(s);
+            }
+            ticks
+        });
+        for k in 0..100 {
+            queue.push_waiting(|s| s.tick = k);
+        }
+        assert_eq!(queue.dropped, 0);
+        drop(queue);
+        assert_eq!(consumer.join().unwrap(), (0..100).collect::<Vec<u64>>());
+
+        // Nobody consuming: two samples fit, the rest are dropped and counted.
+        let (mut queue, _sink) = telemetry_queue(2, &template);
+        for k in 0..5 {
+            queue.push(|s| s.tick = k);
+        }
+        assert_eq!(queue.dropped, 3);
     }
 }
