@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # stride's dynamics against pinocchio 4.1 (C++, from the `pin` wheel), same
 # URDFs, same state, same timing method, in one run. Prints a markdown table
-# per robot and writes it to bench-out/dynamics.md.
+# per robot (medians and p99) and writes it to bench-out/dynamics.md.
 #
 #   scripts/bench_dynamics.sh            # ROUNDS=3 BATCHES=2000 by default
 #
@@ -35,37 +35,38 @@ for r in $(seq 1 "$rounds"); do
   done
 done
 
-.venv/bin/python - "$out" "$rounds" "${robots[@]}" <<'PY' | tee "$out/dynamics.md"
+.venv/bin/python - "$out" "$rounds" "$batches" "${robots[@]}" <<'PY' | tee "$out/dynamics.md"
 import json, statistics, sys, subprocess
-out, rounds, robots = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+out, rounds, batches, robots = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4:]
 def load(robot, lib):
     runs = [json.load(open(f"{out}/raw/{robot}.{lib}.{r}.json")) for r in range(1, rounds + 1)]
-    return runs[0], {k: statistics.median(run["median_ns"][k] for run in runs) for k in runs[0]["median_ns"]}
+    med = lambda key: {k: statistics.median(run[key][k] for run in runs) for k in runs[0][key]}
+    return runs[0], med("median_ns"), med("p99_ns")
 def fmt(ns):
     return f"{ns:.0f} ns" if ns < 1000 else f"{ns / 1000:.2f} µs"
 rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
 print(f"# stride vs pinocchio, median per call\n")
-print(f"stride commit {rev}; {rounds} rounds x median of batches; ratio = stride / pinocchio (< 1: stride faster).\n")
+print(f"stride commit {rev}; {rounds} rounds; each cell is the median over rounds of one side's median (or p99) over {batches} batches of the time per call; ratio = stride / pinocchio medians (< 1: stride faster).\n")
 for robot in robots:
-    meta, ours = load(robot, "stride")
-    pmeta, theirs = load(robot, "pinocchio")
+    meta, ours, ours99 = load(robot, "stride")
+    pmeta, theirs, theirs99 = load(robot, "pinocchio")
     a, b = meta["check"], pmeta["check"]
     err = max([abs(x - y) for x, y in zip(a["com"], b["com"])] + [abs(a["tau_norm"] - b["tau_norm"]) / max(1.0, b["tau_norm"])])
     if err > 1e-9:
         sys.exit(f"{robot}: stride and pinocchio disagree on the benchmark state (CoM / |tau| error {err:e}): not the same robot or state")
     print(f"## {robot} (nq {meta['nq']} / pinocchio nq {pmeta['nq']}, nv {meta['nv']}; contact frame `{meta['contact_frame']}`; {pmeta['library']})\n")
-    print("| algorithm | stride median | pinocchio median | ratio |")
-    print("|---|---:|---:|---:|")
+    print("| algorithm | stride median | pinocchio median | ratio | stride p99 | pinocchio p99 |")
+    print("|---|---:|---:|---:|---:|---:|")
     for k, their in theirs.items():  # pinocchio's output keeps the case order
         ns = ours[k]
         ratio = ns / their
         flag = " ⚠" if ratio > 2 else ""
-        print(f"| {k} | {fmt(ns)} | {fmt(their)} | {ratio:.2f}{flag} |")
+        print(f"| {k} | {fmt(ns)} | {fmt(their)} | {ratio:.2f}{flag} | {fmt(ours99[k])} | {fmt(theirs99[k])} |")
     print()
 print("fk+frames and joint jacobians: stride's forward kinematics always fills the world joint columns (pinocchio's data.J).")
 print("frame jacobian: after the kinematics (pinocchio: getFrameJacobian after computeJointJacobians).")
 print("dccrba: pinocchio gives A_G and the full dA_G; stride gives A_G (ccrba) and dA_G v (centroidal_momentum_drift), which is what a controller uses.")
-print("crba: the upper triangle of M on both sides (stride crba_upper, pinocchio crba).")
+print("crba: the upper triangle of M on both sides, in joint frames (stride crba_upper, pinocchio crba, Convention::LOCAL).")
 print("crba, both triangles: stride crba (fills both in one pass); pinocchio crba, then the strictly lower triangle copied from the upper.")
 print("com + J_com: both sides give the CoM and J_com (stride sums subtree masses and first moments only, pinocchio subtree masses and CoMs).")
 print("integrate / difference: free-flyer base on both sides (quaternion exp / log).")

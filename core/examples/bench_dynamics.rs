@@ -1,7 +1,7 @@
-//! stride's side of `scripts/bench_dynamics.sh`: median time per call of each
-//! dynamics algorithm, as JSON, timed exactly like `core/benches/pinocchio/bench.cpp`
-//! (batches of calls long enough to dwarf the clock's cost; median over the
-//! batches).
+//! stride's side of `scripts/bench_dynamics.sh`: median and 99th percentile
+//! time per call of each dynamics algorithm, as JSON, timed exactly like
+//! `core/benches/pinocchio/bench.cpp` (batches of calls long enough to dwarf
+//! the clock's cost; median and p99 over the batches).
 //!
 //! `cargo run --release -p stride-core --example bench_dynamics -- ROBOT_DIR [--state-out FILE] [--batches N]`
 //!
@@ -31,7 +31,8 @@ fn calibrate(bench: &mut Bench, run: fn(&mut Bench), target: Duration) -> usize 
     }
 }
 
-fn median_ns(bench: &mut Bench, run: fn(&mut Bench), batches: usize) -> f64 {
+/// `(median, p99)` over the batches of the time per call, in ns.
+fn time_ns(bench: &mut Bench, run: fn(&mut Bench), batches: usize) -> (f64, f64) {
     bench.prepare();
     // Warm up (caches, branch predictors, CPU frequency).
     let warm = Instant::now();
@@ -49,7 +50,7 @@ fn median_ns(bench: &mut Bench, run: fn(&mut Bench), batches: usize) -> f64 {
         })
         .collect();
     per_call.sort_by(f64::total_cmp);
-    per_call[per_call.len() / 2]
+    (per_call[per_call.len() / 2], per_call[per_call.len() * 99 / 100])
 }
 
 fn main() {
@@ -87,8 +88,11 @@ fn main() {
         return;
     }
     let mut medians = serde_json::Map::new();
+    let mut p99s = serde_json::Map::new();
     for &(name, run) in CASES {
-        medians.insert(name.to_string(), median_ns(&mut bench, run, batches).into());
+        let (median, p99) = time_ns(&mut bench, run, batches);
+        medians.insert(name.to_string(), median.into());
+        p99s.insert(name.to_string(), p99.into());
     }
     // Cross-check for the script: the same robot at the same state as pinocchio.
     let com = stride_core::algorithms::center_of_mass(&bench.model, &mut bench.data, &bench.q, None);
@@ -100,6 +104,7 @@ fn main() {
         "nv": bench.model.nv,
         "contact_frame": bench.contact_frame_name(),
         "median_ns": medians,
+        "p99_ns": p99s,
         "check": { "com": [com.x, com.y, com.z], "tau_norm": tau_norm },
     });
     println!("{}", serde_json::to_string_pretty(&out).unwrap());

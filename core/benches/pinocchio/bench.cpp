@@ -1,13 +1,16 @@
-// pinocchio's side of scripts/bench_dynamics.sh: median time per call (ns)
-// of the algorithms in core/benches/common/mod.rs, as JSON on stdout.
+// pinocchio's side of scripts/bench_dynamics.sh: median and p99 time per
+// call (ns) of the algorithms in core/benches/common/mod.rs, as JSON on stdout.
 //
-//   bench ROBOT.urdf STATE.txt CONTACT_FRAME [BATCHES]
+//   bench ROBOT.urdf STATE.txt CONTACT_FRAME [BATCHES [CASE N]]
+//
+// With CASE and N, calls that case N times, untimed, and prints nothing (for
+// `valgrind --tool=callgrind`, like `bench_dynamics --profile CASE N`).
 //
 // STATE.txt is written by `bench_dynamics --state-out`: stride's q (one angle
 // per continuous joint), v, a, q1, one vector per line. Continuous joints are
 // converted to pinocchio's (cos, sin). Timing matches
 // core/examples/bench_dynamics.rs: warm up 50 ms, batches of calls of at
-// least 20 us, median over BATCHES batches.
+// least 20 us, median and p99 over BATCHES batches.
 
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/centroidal.hpp>
@@ -64,7 +67,8 @@ static Eigen::VectorXd to_pinocchio_q(const pin::Model &model, const std::vector
   return q;
 }
 
-static double median_ns(const std::function<void()> &run, int batches) {
+// {median, p99} over the batches of the time per call, in ns.
+static std::pair<double, double> time_ns(const std::function<void()> &run, int batches) {
   auto warm = Clock::now();
   while (Clock::now() - warm < std::chrono::milliseconds(50)) run();
   long reps = 1;
@@ -80,12 +84,12 @@ static double median_ns(const std::function<void()> &run, int batches) {
     per_call[b] = std::chrono::duration<double, std::nano>(Clock::now() - t).count() / reps;
   }
   std::sort(per_call.begin(), per_call.end());
-  return per_call[per_call.size() / 2];
+  return {per_call[per_call.size() / 2], per_call[per_call.size() * 99 / 100]};
 }
 
 int main(int argc, char **argv) {
   if (argc < 4) {
-    std::cerr << "usage: bench ROBOT.urdf STATE.txt CONTACT_FRAME [BATCHES]\n";
+    std::cerr << "usage: bench ROBOT.urdf STATE.txt CONTACT_FRAME [BATCHES [CASE N]]\n";
     return 2;
   }
   const int batches = argc > 4 ? std::atoi(argv[4]) : 2000;
@@ -130,15 +134,28 @@ int main(int argc, char **argv) {
       {"difference", [&] { pin::difference(model, q, q1, out_v); keep(out_v); }},
   };
 
+  if (argc > 6) {
+    const auto it = std::find_if(cases.begin(), cases.end(), [&](const auto &c) { return c.first == argv[5]; });
+    if (it == cases.end()) throw std::runtime_error(std::string("no case ") + argv[5]);
+    pin::computeJointJacobians(model, data, q);
+    pin::updateFramePlacements(model, data);
+    for (long n = std::atol(argv[6]), i = 0; i < n; ++i) it->second();
+    return 0;
+  }
   std::printf("{\n  \"library\": \"pinocchio %s\",\n  \"robot\": \"%s\",\n  \"nq\": %d,\n  \"nv\": %d,\n  \"contact_frame\": \"%s\",\n  \"median_ns\": {\n",
               PINOCCHIO_VERSION, model.name.c_str(), model.nq, model.nv, argv[3]);
-  for (size_t i = 0; i < cases.size(); ++i) {
+  std::vector<std::pair<double, double>> times;
+  for (const auto &c : cases) {
     // getFrameJacobian reads data.J and data.oMi: fill them first.
     pin::computeJointJacobians(model, data, q);
     pin::updateFramePlacements(model, data);
-    const double ns = median_ns(cases[i].second, batches);
-    std::printf("    \"%s\": %.2f%s\n", cases[i].first.c_str(), ns, i + 1 < cases.size() ? "," : "");
+    times.push_back(time_ns(c.second, batches));
   }
+  for (size_t i = 0; i < cases.size(); ++i)
+    std::printf("    \"%s\": %.2f%s\n", cases[i].first.c_str(), times[i].first, i + 1 < cases.size() ? "," : "");
+  std::printf("  },\n  \"p99_ns\": {\n");
+  for (size_t i = 0; i < cases.size(); ++i)
+    std::printf("    \"%s\": %.2f%s\n", cases[i].first.c_str(), times[i].second, i + 1 < cases.size() ? "," : "");
   // Cross-check that both sides ran the same robot at the same state.
   pin::centerOfMass(model, data, q);
   pin::rnea(model, data, q, v, a);

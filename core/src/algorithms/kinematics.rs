@@ -8,7 +8,7 @@ use nalgebra::{DVector, Vector3};
 /// The placement of the joint frame at coordinates `q` in its parent joint's
 /// frame: the placement at q = 0 composed with the joint's own motion.
 #[inline]
-fn joint_placement(joint: &Joint, q: &[f64]) -> Se3 {
+pub(crate) fn joint_placement(joint: &Joint, q: &[f64]) -> Se3 {
     let p = &joint.placement;
     match joint.kind {
         JointKind::Universe => *p,

@@ -2,6 +2,8 @@
 //! as in pinocchio. They work in the world frame (pinocchio ≥ 2.6 style):
 //! every body's velocity, acceleration, force and inertia is expressed at the
 //! world origin with world axes, so composite quantities are plain sums.
+//! The exception is [`crba`], which works in joint frames like pinocchio's
+//! (its composite inertias and momentum columns move joint to parent).
 //! None of them allocates.
 
 mod centroidal;

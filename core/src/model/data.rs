@@ -6,7 +6,8 @@ use crate::spatial::{Force, Motion, Se3, SpatialInertia};
 use nalgebra::{DMatrix, DVector, Matrix3xX, Matrix6xX, Vector3, Vector6};
 
 /// Results and intermediate quantities of the algorithms. Every field is in
-/// the world frame unless its name says otherwise (`li_m_i`: parent frame).
+/// the world frame unless its name or its comment says otherwise (`li_m_i`:
+/// parent frame).
 #[derive(Clone, Debug)]
 pub struct Data {
     /// Placement of each joint frame in its parent joint's frame.
@@ -28,9 +29,13 @@ pub struct Data {
     pub o_inertia: Vec<SpatialInertia>,
     /// Composite (subtree) inertia of each joint about the world origin.
     pub o_ycrb: Vec<SpatialInertia>,
+    /// Composite (subtree) inertia of each joint in its own frame, about its
+    /// origin (crba scratch; pinocchio's `data.Ycrb`).
+    pub ycrb: Vec<SpatialInertia>,
     /// `I^c_i S_k` for each velocity index k of a 1-DoF joint i: the momentum
-    /// of joint i's subtree moving at S_k (crba scratch; pinocchio's `data.Ag`
-    /// before the centroidal shift). A free-flyer's entries are not written.
+    /// of joint i's subtree moving at S_k, expressed in the frame of the
+    /// joint crba last moved it to (crba scratch; pinocchio's `data.Fcrb`).
+    /// A free-flyer's entries are not written.
     pub ycrb_columns: Vec<Force>,
     /// Joint-space mass matrix M(q): both triangles from
     /// [`crba`](crate::algorithms::crba), the upper one from
@@ -72,6 +77,7 @@ impl Data {
             of: vec![Force::ZERO; nj],
             o_inertia: vec![SpatialInertia::ZERO; nj],
             o_ycrb: vec![SpatialInertia::ZERO; nj],
+            ycrb: vec![SpatialInertia::ZERO; nj],
             ycrb_columns: vec![Force::ZERO; nv],
             mass_matrix: DMatrix::zeros(nv, nv),
             tau: DVector::zeros(nv),

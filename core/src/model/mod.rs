@@ -95,6 +95,12 @@ pub struct Joint {
     /// joint's rotation in its parent is `R_p + sin q · R_p[a]× + (1 − cos q) · R_p[a]×²`
     /// without a matrix product per call.
     pub rodrigues: [Matrix3<f64>; 2],
+    /// `Some((k, ±1))` for a revolute joint whose axis is `±e_k` and whose
+    /// placement has no rotation: its rotation in the parent frame is then a
+    /// plane rotation about `e_k` by `±q` (pinocchio's `JointModelRX/RY/RZ`),
+    /// which [`crba`](crate::algorithms::crba) applies with a few products
+    /// instead of a 3 × 3 matrix.
+    pub principal_axis: Option<(usize, f64)>,
 }
 
 impl Joint {
@@ -112,7 +118,11 @@ impl Joint {
         let k = skew(&axis);
         let rk = placement.rotation * k;
         let rodrigues = [rk, rk * k];
-        Joint { name, kind, parent, placement, axis, idx_q, idx_v, limits, rodrigues }
+        let revolute = matches!(kind, JointKind::Revolute | JointKind::RevoluteUnbounded);
+        let principal_axis = (0..3)
+            .find_map(|k| [1.0, -1.0].into_iter().find(|&sign| axis == Vector3::ith(k, sign)).map(|sign| (k, sign)))
+            .filter(|_| revolute && placement.rotation == Matrix3::identity());
+        Joint { name, kind, parent, placement, axis, idx_q, idx_v, limits, rodrigues, principal_axis }
     }
 
     pub fn nq(&self) -> usize {
