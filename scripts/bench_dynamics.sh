@@ -45,7 +45,7 @@ def load(robot, lib):
 def fmt(ns):
     return f"{ns:.0f} ns" if ns < 1000 else f"{ns / 1000:.2f} µs"
 rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-print(f"# stride vs pinocchio, median per call\n")
+print(f"# stride vs pinocchio, median and p99 per call\n")
 print(f"stride commit {rev}; {rounds} rounds; each cell is the median over rounds of one side's median (or p99) over {batches} batches of the time per call; ratio = stride / pinocchio medians (< 1: stride faster).\n")
 for robot in robots:
     meta, ours, ours99 = load(robot, "stride")
