@@ -57,17 +57,6 @@ impl Se3 {
     pub fn act_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
         self.rotation * p + self.translation
     }
-
-    /// A force given in the parent's coordinates (about its origin) in this
-    /// frame's: `[Rᵀ f; Rᵀ (n − p × f)]` (the transpose of the motion
-    /// transform, Featherstone eq. 2.25).
-    #[inline]
-    pub fn act_inv_force(&self, f: &Force) -> Force {
-        Force {
-            linear: self.rotation.tr_mul(&f.linear),
-            angular: self.rotation.tr_mul(&(f.angular - self.translation.cross(&f.linear))),
-        }
-    }
 }
 
 /// A spatial motion vector (twist or acceleration) `[v; ω]`: `linear` is the
@@ -255,32 +244,6 @@ impl SpatialInertia {
         let (xy, xz, yz) = (e(0, 1), e(0, 2), e(1, 2));
         let rotational = Matrix3::new(e(0, 0) + d, xy, xz, xy, e(1, 1) + d, yz, xz, yz, e(2, 2) + d);
         SpatialInertia { mass: body.mass, moment: mc, rotational }
-    }
-
-    /// The same inertia expressed in the frame `m` (given in this inertia's
-    /// coordinates), about that frame's origin:
-    /// `h' = Rᵀ (h − m p)`, `I' = Rᵀ (I_O − (2 h·p − m|p|²) 1 + h pᵀ + p hᵀ − m p pᵀ) R`
-    /// (parallel axes from the origin to `p`, then a rotation), i.e. `Xᵀ I X`
-    /// for the motion transform `X` of `m` (Featherstone eq. 2.66).
-    #[inline]
-    pub fn act_inv(&self, m: &Se3) -> SpatialInertia {
-        let p = &m.translation;
-        let r = &m.rotation;
-        let shifted = self.moment - p * self.mass; // h − m p = m (c − p)
-        let d = 2.0 * self.moment.dot(p) - self.mass * p.norm_squared();
-        // I_p = I_O − d 1 + h pᵀ + p hᵀ − m p pᵀ = I_O − d 1 + h pᵀ + p (h − m p)ᵀ.
-        let mut about_p = self.rotational + self.moment * p.transpose() + p * shifted.transpose();
-        about_p.m11 -= d;
-        about_p.m22 -= d;
-        about_p.m33 -= d;
-        let a = r.tr_mul(&about_p);
-        let e = |i: usize, j: usize| a.row(i).dot(&r.column(j).transpose());
-        let (xy, xz, yz) = (e(0, 1), e(0, 2), e(1, 2));
-        SpatialInertia {
-            mass: self.mass,
-            moment: r.tr_mul(&shifted),
-            rotational: Matrix3::new(e(0, 0), xy, xz, xy, e(1, 1), yz, xz, yz, e(2, 2)),
-        }
     }
 
     /// The 6 × 6 matrix `[[m 1, −[h]×], [[h]×, I_O]]` of [`act`](Self::act).
