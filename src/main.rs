@@ -149,6 +149,21 @@ enum BenchCommand {
         /// the row reports the mean of their limits, less a matter of luck than one sweep's.
         #[arg(long, default_value_t = 1)]
         variants: usize,
+        /// Write the sweep's plan to FILE instead of running it: one line per sweep (a row at one
+        /// perturbation) for `stride bench trial`, results into --out for `stride bench collect`.
+        /// The two unpushed reference walks run first: they fix the push times and directions.
+        #[arg(long, value_name = "FILE")]
+        plan: Option<std::path::PathBuf>,
+    },
+    /// Run one line of a `stride bench push --plan` file: one sweep, its result into the line's folder.
+    Trial {
+        /// The line, as one argument (a JSON object).
+        line: String,
+    },
+    /// Merge the results of a push sweep's trials (DIR/*/sweep.json) into the table, JSON and plot.
+    Collect {
+        /// The sweep's --out folder.
+        dir: std::path::PathBuf,
     },
 }
 
@@ -179,6 +194,7 @@ fn main() -> ExitCode {
             overrides,
             jobs,
             variants,
+            plan,
         }) => {
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
             commands::bench::push(commands::bench::PushBenchOptions {
@@ -193,8 +209,11 @@ fn main() -> ExitCode {
                 overrides,
                 jobs,
                 variants,
+                plan,
             })
         }
+        Command::Bench(BenchCommand::Trial { line }) => commands::bench::trial(&line),
+        Command::Bench(BenchCommand::Collect { dir }) => commands::bench::collect(&dir),
         Command::Monitor { list: true, json, .. } => commands::monitor::list(json),
         Command::Monitor { list: false, address, once, window, timeout, .. } => {
             commands::monitor::monitor(commands::monitor::MonitorOptions {

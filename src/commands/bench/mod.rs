@@ -3,11 +3,24 @@
 //! lateral, at several phases of the gait. Each trial is a real `stride run`
 //! (bridge and controller as separate processes, lockstep); the force of a
 //! push of fixed duration is raised in steps until the first fall.
+//!
+//! The sweep is a plan of sweeps, one per row and perturbation ([`trial`]: a
+//! line, and `stride bench trial LINE`), merged by [`collect`]. The force
+//! search within a sweep is sequential, so a plan's unit of work is a sweep:
+//! `stride bench push` runs the plan's lines on a worker pool, `--plan FILE`
+//! writes them for another scheduler.
+
+mod collect;
+mod trial;
+
+pub use collect::collect;
+pub use trial::trial;
 
 use crate::Failure;
-use serde::Serialize;
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use trial::{PushSweep, RowKey, RunCommand, Trial};
 use stride_core::config::load_run_config;
 use stride_core::robot::Robot;
 use stride_core::scheduler::robot_dir;
@@ -33,6 +46,8 @@ pub struct PushBenchOptions {
     /// Sweeps per row, each with the push slightly perturbed (the first `variants` of
     /// [`PERTURBATIONS`]); the row reports the mean of their limits.
     pub variants: usize,
+    /// Write the plan (one trial line per sweep) to this file instead of running it.
+    pub plan: Option<PathBuf>,
 }
 
 /// The perturbations of a row's repeated sweeps: the push's heading turned by `.0` [rad] and its
@@ -44,7 +59,7 @@ const PERTURBATIONS: [(f64, f64); 5] = [(0.0, 0.0), (0.01, 0.001), (-0.01, -0.00
 /// Push directions, in the heading frame of the pushed step. A sideways push towards the stance
 /// foot asks for a narrower next step (bounded by `w_min`: the legs must not cross); one away from
 /// it, for a wider one (bounded by `w_max`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 enum Direction {
     Sagittal,
@@ -73,51 +88,6 @@ impl Direction {
             Direction::Sagittal => [c, s, 0.0],
             Direction::TowardsStance => left.map(|x| towards * x),
             Direction::AwayFromStance => left.map(|x| -towards * x),
-        }
-    }
-}
-
-#[derive(Debug, PartialEq, Serialize)]
-struct Row {
-    direction: Direction,
-    adapt_timing: bool,
-    /// Push start after the touchdown [s], and in the run [s].
-    after_touchdown_s: f64,
-    push_at_s: f64,
-    /// Largest recovered impulse [N·s], every smaller step recovered too (a lower bound when
-    /// `at_limit`): the mean over the row's perturbed sweeps, each one's in `variant_impulses_ns`.
-    max_impulse_ns: f64,
-    variant_impulses_ns: Vec<f64>,
-    /// Every sweep recovered the largest force tried.
-    at_limit: bool,
-    /// Whether the walk without a push survived the same window.
-    unpushed_survives: bool,
-    /// Trials run, over all sweeps.
-    trials: usize,
-}
-
-impl Row {
-    /// The row of `sweeps` (one per perturbation) of pushes lasting `duration_s`.
-    fn new(
-        direction: Direction,
-        adapt_timing: bool,
-        after_touchdown_s: f64,
-        push_at_s: f64,
-        unpushed_survives: bool,
-        sweeps: &[Sweep],
-        duration_s: f64,
-    ) -> Row {
-        let variant_impulses_ns: Vec<f64> = sweeps.iter().map(|s| s.max_force * duration_s).collect();
-        Row {
-            direction,
-            adapt_timing,
-            after_touchdown_s,
-            push_at_s,
-            max_impulse_ns: variant_impulses_ns.iter().sum::<f64>() / variant_impulses_ns.len().max(1) as f64,
-            variant_impulses_ns,
-            at_limit: !sweeps.is_empty() && sweeps.iter().all(|s| s.at_limit),
-            unpushed_survives,
-            trials: sweeps.iter().map(|s| s.trials).sum(),
         }
     }
 }
@@ -214,41 +184,6 @@ fn first_touchdown(telemetry: &Path, at: f64, contacts: &[String]) -> Result<Tou
     Err(bad(&format!("no touchdown after {at} s: does the config walk by then?")))
 }
 
-/// One trial: did the robot walk `duration` seconds without falling, pushed with `force` from `at`?
-fn recovers(
-    o: &PushBenchOptions,
-    planner: usize,
-    adapt: bool,
-    force: [f64; 3],
-    at: f64,
-    duration: f64,
-    dir: &Path,
-) -> Result<bool, Failure> {
-    let push = format!(
-        "scenario.push=[{{ at_s = {at}, force_n = [{}, {}, {}], duration_s = {} }}]",
-        force[0], force[1], force[2], o.duration_s
-    );
-    let status = Command::new(std::env::current_exe().map_err(|e| Failure::Failed(e.to_string()))?)
-        .args(["run", "--quiet", "--out"])
-        .arg(dir)
-        .arg(&o.config)
-        .args(["--duration", &format!("{duration}")])
-        .args(["--set", &push])
-        .args(o.overrides.iter().flat_map(|kv| ["--set", kv.as_str()]))
-        .args(["--set", &format!("stages[{planner}].params.adapt_timing={adapt}")])
-        // Trials run side by side: each on a free loopback port (and so an id of its own).
-        .args(["--set", "transport.listen=[\"tcp/127.0.0.1:0\"]"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .status()
-        .map_err(|e| Failure::Failed(format!("cannot start a trial: {e}")))?;
-    match status.code() {
-        Some(0) => Ok(true),
-        Some(1) => Ok(false),
-        _ => Err(Failure::BadInput(format!("a trial was refused (bad config?): see {}", dir.display()))),
-    }
-}
-
 /// The unpushed walk of one timing (`adapt`): whether it survives every trial's window, and the
 /// step the trials push. Its folder is `<out>/reference-<adapt>`, removed after use.
 fn reference(
@@ -261,84 +196,27 @@ fn reference(
     let last_offset = o.offsets.iter().copied().fold(0.0, f64::max);
     let duration = o.at_s + 0.5 + last_offset + o.duration_s + o.settle_s;
     let dir = o.out.join(format!("reference-{adapt}"));
-    let survives = recovers(o, planner, adapt, [0.0; 3], o.at_s, duration, &dir);
+    let survives = trial::recovers(&run_command(o, planner, adapt, duration), o.at_s, [0.0; 3], o.duration_s, &dir);
     let step = first_touchdown(&dir.join("telemetry.csv"), o.at_s, contacts);
     let _ = std::fs::remove_dir_all(&dir);
     Ok((survives?, step?))
 }
 
-/// What one sweep found.
-#[derive(Clone, Copy)]
-struct Sweep {
-    /// Largest force recovered from, every smaller step recovered too [N].
-    max_force: f64,
-    /// Whether `o.max_force` itself was recovered from.
-    at_limit: bool,
-    trials: usize,
+/// The `stride run` of every trial of one timing (`adapt`), `duration` [s] long: the config, the
+/// options' overrides, the planner's `adapt_timing`, and a free loopback port (trials run side by
+/// side, so each takes an endpoint and an id of its own).
+fn run_command(o: &PushBenchOptions, planner: usize, adapt: bool, duration: f64) -> RunCommand {
+    let mut overrides = o.overrides.clone();
+    overrides.push(format!("stages[{planner}].params.adapt_timing={adapt}"));
+    overrides.push("transport.listen=[\"tcp/127.0.0.1:0\"]".to_string());
+    RunCommand { config: o.config.clone(), duration_s: duration, overrides }
 }
 
-/// One sweep: pushes of `o.force_step`, 2·`o.force_step`, … up to `o.max_force` at `at`, until the
-/// first fall (walking is chaotic, so recoverability is not monotone in the impulse and a
-/// bisection would report a lucky value). Trial folders are `<out>/<tag>-NN`, removed after use.
-fn sweep(
-    o: &PushBenchOptions,
-    planner: usize,
-    adapt: bool,
-    unit: [f64; 3],
-    at: f64,
-    tag: &str,
-) -> Result<Sweep, Failure> {
-    let steps = (o.max_force / o.force_step).floor().max(1.0) as usize;
-    let mut max_force = 0.0;
-    for k in 1..=steps {
-        let f = o.force_step * k as f64;
-        let dir = o.out.join(format!("{tag}-{k:02}"));
-        let ok = recovers(o, planner, adapt, unit.map(|u| u * f), at, at + o.duration_s + o.settle_s, &dir);
-        let _ = std::fs::remove_dir_all(&dir);
-        if !ok? {
-            return Ok(Sweep { max_force, at_limit: false, trials: k });
-        }
-        max_force = f;
-    }
-    Ok(Sweep { max_force, at_limit: true, trials: steps })
-}
-
-/// Runs `work(i)` for `i in 0..n` on `jobs` scoped threads, results in index order.
-fn parallel<T: Send>(n: usize, jobs: usize, work: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut done: Vec<(usize, T)> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..jobs.max(1).min(n))
-            .map(|_| {
-                scope.spawn(|| {
-                    let mut mine = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-                        if i >= n {
-                            break mine;
-                        }
-                        mine.push((i, work(i)));
-                    }
-                })
-            })
-            .collect();
-        workers.into_iter().flat_map(|w| w.join().expect("a push-bench worker panicked")).collect()
-    });
-    done.sort_by_key(|(i, _)| *i);
-    done.into_iter().map(|(_, r)| r).collect()
-}
-
-pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
-    if !(o.force_step > 0.0
-        && o.force_step.is_finite()
-        && o.max_force >= o.force_step
-        && o.max_force.is_finite()
-        && o.duration_s > 0.0)
-    {
-        return Err(Failure::BadInput(format!(
-            "need 0 < --force-step ≤ --max-force and --push-duration > 0 (got {}, {}, {})",
-            o.force_step, o.max_force, o.duration_s
-        )));
-    }
+/// The sweep's plan: the two unpushed reference walks are run (they fix the pushed step, so the
+/// push times and directions), then one [`Trial`] per sweep, row-major (direction, phase, timing)
+/// with a row's variants consecutive. Earlier results in `o.out` (`sweep-*`) are removed.
+fn plan(o: &PushBenchOptions) -> Result<Vec<Trial>, Failure> {
+    trial::check_forces(o.force_step, o.max_force, o.duration_s)?;
     if !(1..=PERTURBATIONS.len()).contains(&o.variants) {
         return Err(Failure::BadInput(format!(
             "--variants is how many perturbed sweeps a row has, 1 to {} (got {})",
@@ -351,11 +229,21 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
     }
     let planner = planner_index(&o.config)?;
     let contacts = contact_names(&o.config, &o.overrides)?;
-    std::fs::create_dir_all(&o.out).map_err(|e| Failure::Failed(e.to_string()))?;
+    let io = |e: std::io::Error| Failure::Failed(format!("{}: {e}", o.out.display()));
+    std::fs::create_dir_all(&o.out).map_err(io)?;
+    for entry in std::fs::read_dir(&o.out).map_err(io)? {
+        let path = entry.map_err(io)?.path();
+        if path.is_dir() && path.file_name().is_some_and(|n| n.to_string_lossy().starts_with("sweep-")) {
+            std::fs::remove_dir_all(&path).map_err(io)?;
+        }
+    }
     // Rows and references are independent lockstep runs: the results do not depend on how many run at once.
-    let references = parallel(2, o.jobs, |i| reference(&o, planner, i == 0, &contacts))
-        .into_iter()
-        .collect::<Result<Vec<_>, _>>()?;
+    let references = parallel(2, o.jobs, "unpushed walks", |i, worker| {
+        worker.bar.set_message(format!("unpushed walk, adapt_timing {}", i == 0));
+        reference(o, planner, i == 0, &contacts)
+    })
+    .into_iter()
+    .collect::<Result<Vec<_>, _>>()?;
     for (adapt, (survives, step)) in [true, false].iter().zip(&references) {
         eprintln!(
             "adapt_timing {adapt:>5}: pushed step begins at {:.3} s in stance on {} ({:.3} m to the {} of the CoM), heading {:.3} rad; the unpushed walk {}",
@@ -374,128 +262,135 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
             )));
         }
     }
-    let mut rows = Vec::new();
+    let sweeps = Direction::ALL.len() * o.offsets.len() * 2 * o.variants;
+    let mut trials = Vec::with_capacity(sweeps);
     for direction in Direction::ALL {
         for &offset in &o.offsets {
-            for (adapt, reference) in [true, false].into_iter().zip(&references) {
-                rows.push((direction, offset, adapt, reference));
+            for (adapt, (survives, step)) in [true, false].into_iter().zip(&references) {
+                let row = RowKey {
+                    direction,
+                    adapt_timing: adapt,
+                    after_touchdown_s: offset,
+                    push_at_s: step.time + offset,
+                    unpushed_survives: *survives,
+                };
+                for &(yaw_offset, time_offset) in &PERTURBATIONS[..o.variants] {
+                    let at = step.time + offset + time_offset;
+                    let index = trials.len();
+                    trials.push(Trial {
+                        format: trial::FORMAT,
+                        index,
+                        sweeps,
+                        variants: o.variants,
+                        row: row.clone(),
+                        run: run_command(o, planner, adapt, at + o.duration_s + o.settle_s),
+                        push: PushSweep {
+                            at_s: at,
+                            unit: direction.unit(step, yaw_offset),
+                            duration_s: o.duration_s,
+                            force_step: o.force_step,
+                            max_force: o.max_force,
+                        },
+                        out: o.out.join(format!("sweep-{index:03}")),
+                    });
+                }
             }
         }
     }
-    // One job per sweep, row-major, so that the workers share out the variants of a row too.
-    let sweeps = parallel(rows.len() * o.variants, o.jobs, |i| {
-        let (direction, offset, adapt, (survives, step)) = rows[i / o.variants];
-        let survives = *survives;
-        let (yaw_offset, time_offset) = PERTURBATIONS[i % o.variants];
-        if !survives {
-            return Ok(Sweep { max_force: 0.0, at_limit: false, trials: 0 });
-        }
-        let sw = sweep(
-            &o,
-            planner,
-            adapt,
-            direction.unit(step, yaw_offset),
-            step.time + offset + time_offset,
-            &format!("sweep{i:03}"),
-        )?;
-        eprintln!(
-            "{} +{offset:.2} s, adapt_timing {adapt:>5}, variant {}: {:.1} N·s{}",
-            direction.label(),
-            i % o.variants,
-            sw.max_force * o.duration_s,
-            if sw.at_limit { " (limit)" } else { "" }
-        );
-        Ok(sw)
-    })
-    .into_iter()
-    .collect::<Result<Vec<Sweep>, Failure>>()?;
-    let rows: Vec<Row> = rows
-        .iter()
-        .zip(sweeps.chunks(o.variants))
-        .map(|(&(direction, offset, adapt, (survives, step)), sw)| {
-            Row::new(direction, adapt, offset, step.time + offset, *survives, sw, o.duration_s)
-        })
-        .collect();
-    let table = report(&rows);
-    std::fs::write(o.out.join("push_sweep.md"), &table).map_err(|e| Failure::Failed(e.to_string()))?;
-    std::fs::write(o.out.join("push_sweep.json"), serde_json::to_string_pretty(&rows).expect("json"))
-        .map_err(|e| Failure::Failed(e.to_string()))?;
-    println!("{table}");
-    let _ = Command::new(crate::run::bridge::python(None))
-        .arg("tools/push_plot.py")
-        .arg(o.out.join("push_sweep.json"))
-        .status();
-    Ok(())
+    Ok(trials)
 }
 
-/// The table, and per direction the adapted/fixed ratio at each phase and over the worst phase.
-fn report(rows: &[Row]) -> String {
-    let mut table = String::from(
-        "| direction | push after touchdown [s] | adapt_timing | push at [s] | max recovered impulse [N·s] | walk without a push | trials |\n|---|---|---|---|---|---|---|\n",
+/// A worker of [`parallel`]: its progress bar, and the log above the bars.
+struct Worker {
+    bar: ProgressBar,
+    multi: MultiProgress,
+}
+
+impl Worker {
+    /// Prints `line` on stderr above the progress bars.
+    fn log(&self, line: &str) {
+        self.multi.suspend(|| eprintln!("{line}"));
+    }
+}
+
+/// Runs `work(i, worker)` for `i in 0..n` on `jobs` scoped threads, results in index order. The
+/// progress (on stderr, where it is a terminal) is one bar per worker, which `work` sets, above a
+/// total of the `n` items (`what`) done.
+fn parallel<T: Send>(n: usize, jobs: usize, what: &str, work: impl Fn(usize, &Worker) -> T + Sync) -> Vec<T> {
+    let multi = MultiProgress::new();
+    let total = multi.add(ProgressBar::new(n as u64));
+    total.set_style(
+        ProgressStyle::with_template("{prefix:>9} [{bar:30}] {pos}/{len} {msg}, {elapsed} (eta {eta})")
+            .expect("template")
+            .progress_chars("=> "),
     );
-    for r in rows {
-        let unpushed = if r.unpushed_survives { "survives" } else { "falls" };
-        let variants = if r.variant_impulses_ns.len() > 1 {
-            format!(" ({})", r.variant_impulses_ns.iter().map(|v| format!("{v:.1}")).collect::<Vec<_>>().join(", "))
-        } else {
-            String::new()
-        };
-        table += &format!(
-            "| {} | {:.2} | {} | {:.3} | {:.1}{}{variants} | {unpushed} | {} |\n",
-            r.direction.label(),
-            r.after_touchdown_s,
-            r.adapt_timing,
-            r.push_at_s,
-            r.max_impulse_ns,
-            if r.at_limit { "+" } else { "" },
-            r.trials
-        );
-    }
-    let ratio = |on: f64, off: f64| {
-        if off > 0.0 { format!("{:.2}", on / off) } else { "undefined (fixed timing recovers nothing)".to_string() }
-    };
-    for direction in Direction::ALL {
-        let sel = |adapt: bool| rows.iter().filter(move |r| r.direction == direction && r.adapt_timing == adapt);
-        let phases: Vec<String> = sel(true)
-            .zip(sel(false))
-            .map(|(a, f)| format!("+{:.2} s: {}", a.after_touchdown_s, ratio(a.max_impulse_ns, f.max_impulse_ns)))
+    total.set_prefix("total");
+    total.set_message(what.to_string());
+    total.enable_steady_tick(std::time::Duration::from_secs(1));
+    let worker_style = ProgressStyle::with_template("{prefix:>9} [{bar:20}] {pos:>2}/{len:2} {msg}")
+        .expect("template")
+        .progress_chars("=> ");
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut done: Vec<(usize, T)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..jobs.max(1).min(n))
+            .map(|k| {
+                let bar = multi.insert_before(&total, ProgressBar::new(0));
+                bar.set_style(worker_style.clone());
+                bar.set_prefix(format!("worker {}", k + 1));
+                let worker = Worker { bar, multi: multi.clone() };
+                let (next, work, total) = (&next, &work, &total);
+                scope.spawn(move || {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        if i >= n {
+                            worker.bar.finish_and_clear();
+                            break mine;
+                        }
+                        mine.push((i, work(i, &worker)));
+                        total.inc(1);
+                    }
+                })
+            })
             .collect();
-        let worst = |adapt: bool| sel(adapt).map(|r| r.max_impulse_ns).fold(f64::INFINITY, f64::min);
-        // Walking is chaotic: one phase's first fall can be early or late by luck, the mean over phases less so.
-        let mean = |adapt: bool| sel(adapt).map(|r| r.max_impulse_ns).sum::<f64>() / sel(adapt).count().max(1) as f64;
-        let (on, off) = (worst(true), worst(false));
-        let (mean_on, mean_off) = (mean(true), mean(false));
-        table += &format!(
-            "\n{}: mean over phases {mean_on:.1} N·s with timing adaptation, {mean_off:.1} N·s without (ratio {}); worst phase {on:.1} against {off:.1} N·s (ratio {}); ratio per phase {}\n",
-            direction.label(),
-            ratio(mean_on, mean_off),
-            ratio(on, off),
-            phases.join(", ")
+        workers.into_iter().flat_map(|w| w.join().expect("a push-bench worker panicked")).collect()
+    });
+    total.finish_and_clear();
+    done.sort_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, r)| r).collect()
+}
+
+/// `stride bench push`: with `o.plan`, the plan (one line per sweep) written to that file;
+/// without, the plan's sweeps run here, `o.jobs` at once, each from its line as
+/// `stride bench trial` runs it, then [`collect`]ed.
+pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
+    let lines: Vec<String> = plan(&o)?.iter().map(Trial::line).collect();
+    if let Some(file) = &o.plan {
+        let text: String = lines.iter().map(|l| format!("{l}\n")).collect();
+        std::fs::write(file, text).map_err(|e| Failure::Failed(format!("{}: {e}", file.display())))?;
+        eprintln!(
+            "{} trials (one sweep each) in {}: run each line with `stride bench trial LINE`, then `stride bench collect {}`",
+            lines.len(),
+            file.display(),
+            o.out.display()
         );
+        return Ok(());
     }
-    table
+    parallel(lines.len(), o.jobs, "sweeps", |i, worker| {
+        let trial = Trial::parse(&lines[i])?;
+        worker.bar.set_message(trial.name());
+        let sweep = trial.run(&worker.bar)?;
+        worker.log(&trial.describe(&sweep));
+        Ok(())
+    })
+    .into_iter()
+    .collect::<Result<Vec<()>, Failure>>()?;
+    collect(&o.out)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_row_is_the_mean_of_its_perturbed_sweeps() {
-        let sweeps = [
-            Sweep { max_force: 110.0, at_limit: false, trials: 12 },
-            Sweep { max_force: 80.0, at_limit: false, trials: 9 },
-            Sweep { max_force: 200.0, at_limit: true, trials: 20 },
-        ];
-        let row = Row::new(Direction::AwayFromStance, true, 0.02, 6.04, true, &sweeps, 0.1);
-        assert!((row.max_impulse_ns - 13.0).abs() < 1e-12, "{row:?}");
-        assert_eq!(row.variant_impulses_ns.len(), 3);
-        assert!((row.variant_impulses_ns[1] - 8.0).abs() < 1e-12);
-        assert!(!row.at_limit, "one sweep at the limit is not the row at the limit");
-        assert_eq!(row.trials, 41);
-        let limited = Row::new(Direction::Sagittal, false, 0.02, 6.04, true, &sweeps[2..], 0.1);
-        assert!(limited.at_limit && (limited.max_impulse_ns - 20.0).abs() < 1e-12);
-    }
 
     #[test]
     fn perturbed_pushes_turn_the_unit_force_about_z() {
