@@ -11,9 +11,11 @@ use std::process::{Command, Output};
 
 const CONFIG: &str = "configs/point_foot_walk.toml";
 
-/// A small sweep: one phase, pushes of 4 and 8 N·s (40 and 80 N for 0.1 s; fixed timing falls at
-/// 4 N·s forwards, adapted recovers it), up 1 s after: at most 2 trials per sweep, 6 sweeps.
-const SWEEP: [&str; 10] = ["--at", "3.0", "--offsets", "0.08", "--force-step", "40", "--max-force", "80", "--settle", "1.0"];
+/// A small sweep: one phase, one trial per sweep (8 N·s: 80 N for 0.1 s), up 1 s after; 6
+/// sweeps, of which some recover the push (at the limit) and some fall (the sagittal push with
+/// timing adaptation, on this commit).
+const SWEEP: [&str; 10] =
+    ["--at", "3.0", "--offsets", "0.08", "--force-step", "80", "--max-force", "80", "--settle", "1.0"];
 
 fn ok(what: &str, out: Output) -> Output {
     assert!(out.status.success(), "{what}: {}\n{}", out.status, text(&out.stderr));
@@ -79,7 +81,10 @@ fn a_plan_run_through_xargs_collects_to_the_in_process_table() {
     same(&a, &b, 1e-9, "rows");
     let rows = a.as_array().unwrap();
     assert_eq!(rows.len(), 6);
-    assert!(rows.iter().all(|r| r["unpushed_survives"] == true && r["trials"].as_u64() >= Some(1)), "{a:#}");
+    assert!(rows.iter().all(|r| r["unpushed_survives"] == true && r["trials"] == 1), "{a:#}");
+    // Both outcomes of a trial are compared (if the controller changes this, change the force).
+    let limits: Vec<bool> = rows.iter().map(|r| r["at_limit"] == true).collect();
+    assert!(limits.contains(&true) && limits.contains(&false), "{a:#}");
 }
 
 /// A malformed line, or a folder without results, is bad input (exit 2) with a message that says

@@ -97,7 +97,8 @@ pub fn rows(dir: &Path) -> Result<Vec<Row>, Failure> {
         .chunks(variants)
         .map(|row| {
             let t = &row[0].trial;
-            if let Some(other) = row.iter().find(|r| r.trial.row != t.row || r.trial.push.duration_s != t.push.duration_s)
+            if let Some(other) =
+                row.iter().find(|r| r.trial.row != t.row || r.trial.push.duration_s != t.push.duration_s)
             {
                 return Err(bad(format!(
                     "sweeps {} and {} of one row disagree on the row: results of two plans",
@@ -230,7 +231,10 @@ mod tests {
             result(&dir, i, 4, 10.0 * i as f64);
         }
         let e = rows(&dir);
-        assert!(matches!(&e, Err(Failure::BadInput(m)) if m.contains("1 of 4 sweeps") && m.contains("(plan lines 2)")), "{e:?}");
+        assert!(
+            matches!(&e, Err(Failure::BadInput(m)) if m.contains("1 of 4 sweeps") && m.contains("(plan lines 2)")),
+            "{e:?}"
+        );
         result(&dir, 1, 4, 10.0);
         let rows = rows(&dir).unwrap();
         assert_eq!(rows.len(), 2);

@@ -20,10 +20,10 @@ use crate::Failure;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use trial::{PushSweep, RowKey, RunCommand, Trial};
 use stride_core::config::load_run_config;
 use stride_core::robot::Robot;
 use stride_core::scheduler::robot_dir;
+use trial::{PushSweep, RowKey, RunCommand, Trial};
 
 pub struct PushBenchOptions {
     pub config: PathBuf,
@@ -369,7 +369,7 @@ pub fn push(o: PushBenchOptions) -> Result<(), Failure> {
         let text: String = lines.iter().map(|l| format!("{l}\n")).collect();
         std::fs::write(file, text).map_err(|e| Failure::Failed(format!("{}: {e}", file.display())))?;
         eprintln!(
-            "{} trials (one sweep each) in {}: run each line with `stride bench trial LINE`, then `stride bench collect {}`",
+            "{} lines (one sweep each) in {}: run each with `stride bench trial LINE`, then `stride bench collect {}`",
             lines.len(),
             file.display(),
             o.out.display()

@@ -105,7 +105,11 @@ pub const RESULT: &str = "sweep.json";
 
 /// Checks the numbers a sweep needs: 0 < `force_step` ≤ `max_force`, both finite, `duration_s` > 0.
 pub fn check_forces(force_step: f64, max_force: f64, duration_s: f64) -> Result<(), Failure> {
-    if force_step > 0.0 && force_step.is_finite() && max_force >= force_step && max_force.is_finite() && duration_s > 0.0
+    if force_step > 0.0
+        && force_step.is_finite()
+        && max_force >= force_step
+        && max_force.is_finite()
+        && duration_s > 0.0
     {
         Ok(())
     } else {
@@ -129,13 +133,15 @@ impl Trial {
             return Err(bad(format!("format {} (this stride reads format {FORMAT})", t.format)));
         }
         if !(t.index < t.sweeps && t.variants >= 1 && t.sweeps.is_multiple_of(t.variants)) {
-            return Err(bad(format!(
-                "index {} of {} sweeps in rows of {} variants",
-                t.index, t.sweeps, t.variants
-            )));
+            return Err(bad(format!("index {} of {} sweeps in rows of {} variants", t.index, t.sweeps, t.variants)));
         }
         let p = &t.push;
-        check_forces(p.force_step, p.max_force, p.duration_s)?;
+        check_forces(p.force_step, p.max_force, p.duration_s).map_err(|_| {
+            bad(format!(
+                "push force_step {}, max_force {}, duration_s {}: need 0 < force_step ≤ max_force and duration_s > 0",
+                p.force_step, p.max_force, p.duration_s
+            ))
+        })?;
         let finite = [p.at_s, t.run.duration_s, t.row.after_touchdown_s, t.row.push_at_s].iter().all(|x| x.is_finite());
         if !(finite && p.unit.iter().all(|u| u.is_finite()) && p.at_s >= 0.0 && t.run.duration_s > p.at_s) {
             return Err(bad(format!(
@@ -172,6 +178,9 @@ impl Trial {
         let steps = p.steps();
         bar.set_length(steps as u64);
         bar.set_position(0);
+        let (tmp, path) = (self.out.join(format!("{RESULT}.part")), self.out.join(RESULT));
+        let io = |e: std::io::Error| Failure::Failed(format!("{}: {e}", path.display()));
+        std::fs::create_dir_all(&self.out).map_err(io)?;
         let mut sweep = Sweep { max_force: 0.0, at_limit: self.row.unpushed_survives, trials: 0 };
         if self.row.unpushed_survives {
             for k in 1..=steps {
@@ -189,9 +198,6 @@ impl Trial {
             }
         }
         let text = serde_json::to_string_pretty(&SweepResult { trial: self.clone(), sweep }).expect("json");
-        let (tmp, path) = (self.out.join(format!("{RESULT}.part")), self.out.join(RESULT));
-        let io = |e: std::io::Error| Failure::Failed(format!("{}: {e}", path.display()));
-        std::fs::create_dir_all(&self.out).map_err(io)?;
         std::fs::write(&tmp, text).map_err(io)?;
         std::fs::rename(&tmp, &path).map_err(io)?;
         Ok(sweep)
@@ -254,7 +260,13 @@ mod tests {
                 duration_s: 9.2,
                 overrides: vec!["stages[0].params.adapt_timing=false".into()],
             },
-            push: PushSweep { at_s: 6.1244567890123, unit: [0.1, -0.99, 0.0], duration_s: 0.1, force_step: 10.0, max_force: 35.0 },
+            push: PushSweep {
+                at_s: 6.1244567890123,
+                unit: [0.1, -0.99, 0.0],
+                duration_s: 0.1,
+                force_step: 10.0,
+                max_force: 35.0,
+            },
             out: "bench-out/push/sweep-003".into(),
         }
     }
@@ -276,7 +288,7 @@ mod tests {
             ("sagittal +0.02".into(), "expected value"),
             (good.replace("\"format\":1", "\"format\":7"), "format 7"),
             (good.replace("\"index\":3", "\"index\":6"), "index 6 of 6"),
-            (good.replace("\"force_step\":10.0", "\"force_step\":0.0"), "--force-step"),
+            (good.replace("\"force_step\":10.0", "\"force_step\":0.0"), "force_step 0,"),
             (good.replace("\"towards_stance\"", "\"upwards\""), "unknown variant `upwards`"),
             (good.replace("\"variants\":2", "\"variants\":2,\"extra\":1"), "unknown field `extra`"),
         ];
