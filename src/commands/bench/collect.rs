@@ -209,7 +209,7 @@ mod tests {
             index,
             sweeps,
             variants: 2,
-            row: key(direction, index / 2 % 2 == 0),
+            row: key(direction, (index / 2).is_multiple_of(2)),
             run: RunCommand { config: "c.toml".into(), duration_s: 9.0, overrides: vec![] },
             push: PushSweep { at_s: 6.0, unit: [1.0, 0.0, 0.0], duration_s: 0.1, force_step: 10.0, max_force: 50.0 },
             out: dir.join(format!("sweep-{index:03}")),

@@ -240,6 +240,8 @@ fn plan(o: &PushBenchOptions) -> Result<Vec<Trial>, Failure> {
     // Rows and references are independent lockstep runs: the results do not depend on how many run at once.
     let references = parallel(2, o.jobs, "unpushed walks", |i, worker| {
         worker.bar.set_message(format!("unpushed walk, adapt_timing {}", i == 0));
+        worker.bar.set_length(1);
+        worker.bar.set_position(0);
         reference(o, planner, i == 0, &contacts)
     })
     .into_iter()
@@ -318,14 +320,15 @@ impl Worker {
 /// total of the `n` items (`what`) done.
 fn parallel<T: Send>(n: usize, jobs: usize, what: &str, work: impl Fn(usize, &Worker) -> T + Sync) -> Vec<T> {
     let multi = MultiProgress::new();
-    let total = multi.add(ProgressBar::new(n as u64));
-    total.set_style(
-        ProgressStyle::with_template("{prefix:>9} [{bar:30}] {pos}/{len} {msg}, {elapsed} (eta {eta})")
-            .expect("template")
-            .progress_chars("=> "),
-    );
-    total.set_prefix("total");
-    total.set_message(what.to_string());
+    let total = ProgressBar::new(n as u64)
+        .with_style(
+            ProgressStyle::with_template("{prefix:>9} [{bar:30}] {pos}/{len} {msg}, {elapsed} (eta {eta})")
+                .expect("template")
+                .progress_chars("=> "),
+        )
+        .with_prefix("total")
+        .with_message(what.to_string());
+    let total = multi.add(total);
     total.enable_steady_tick(std::time::Duration::from_secs(1));
     let worker_style = ProgressStyle::with_template("{prefix:>9} [{bar:20}] {pos:>2}/{len:2} {msg}")
         .expect("template")
@@ -334,9 +337,8 @@ fn parallel<T: Send>(n: usize, jobs: usize, what: &str, work: impl Fn(usize, &Wo
     let mut done: Vec<(usize, T)> = std::thread::scope(|scope| {
         let workers: Vec<_> = (0..jobs.max(1).min(n))
             .map(|k| {
-                let bar = multi.insert_before(&total, ProgressBar::new(0));
-                bar.set_style(worker_style.clone());
-                bar.set_prefix(format!("worker {}", k + 1));
+                let bar = ProgressBar::new(1).with_style(worker_style.clone()).with_prefix(format!("worker {}", k + 1));
+                let bar = multi.insert_before(&total, bar);
                 let worker = Worker { bar, multi: multi.clone() };
                 let (next, work, total) = (&next, &work, &total);
                 scope.spawn(move || {
