@@ -114,6 +114,15 @@ impl From<AddressArgs> for commands::monitor::Address {
     }
 }
 
+/// Where `stride bench push` simulates.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Backend {
+    /// `bridge.kind = "mujoco_inprocess"`.
+    InProcess,
+    /// The config's own `bridge.kind` (the Python MuJoCo bridge over zenoh).
+    Zenoh,
+}
+
 #[derive(Subcommand)]
 enum BenchCommand {
     /// Largest recovered push impulse, sagittal and sideways (towards and away from the stance foot), at several phases of a step, timing adaptation on and off.
@@ -142,6 +151,10 @@ enum BenchCommand {
         /// Override a config value in every trial (TOML syntax), as `stride run --set`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
+        /// The simulator of every trial: MuJoCo in the controller's process (the same physics
+        /// and State as the Python bridge, several times faster), or the Python bridge over zenoh.
+        #[arg(long, value_enum, default_value_t = Backend::InProcess)]
+        backend: Backend,
         /// Sweeps run in parallel (default: the number of CPUs).
         #[arg(long)]
         jobs: Option<usize>,
@@ -191,11 +204,16 @@ fn main() -> ExitCode {
             force_step,
             max_force,
             settle,
-            overrides,
+            mut overrides,
+            backend,
             jobs,
             variants,
             plan,
         }) => {
+            if backend == Backend::InProcess {
+                // First, so that a `--set bridge.kind=…` of the user's still wins.
+                overrides.insert(0, "bridge.kind=\"mujoco_inprocess\"".into());
+            }
             let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
             commands::bench::push(commands::bench::PushBenchOptions {
                 config,

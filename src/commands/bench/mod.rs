@@ -1,8 +1,9 @@
 //! `stride bench push CONFIG`: the largest push the walking controller
 //! recovers from, with step-timing adaptation on and off, sagittal and
 //! lateral, at several phases of the gait. Each trial is a real `stride run`
-//! (bridge and controller as separate processes, lockstep); the force of a
-//! push of fixed duration is raised in steps until the first fall.
+//! in lockstep (MuJoCo in the run's process, or with `--backend zenoh` the
+//! Python bridge as a separate process); the force of a push of fixed
+//! duration is raised in steps until the first fall.
 //!
 //! The sweep is a plan of sweeps, one per row and perturbation ([`trial`]: a
 //! line, and `stride bench trial LINE`), merged by [`collect`]. The force
