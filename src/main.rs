@@ -28,7 +28,7 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
     },
-    /// Run a config: the controller against the MuJoCo bridge (or an external one) over zenoh.
+    /// Run a config: the controller against the MuJoCo bridge over zenoh, an external bridge, or MuJoCo in process.
     Run {
         config: std::path::PathBuf,
         /// Override a key: KEY=VALUE (VALUE is a TOML value). Repeatable.
@@ -49,6 +49,9 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// No plots (report/): the run's data is complete without them, and plotting takes seconds.
+        #[arg(long)]
+        no_report: bool,
     },
     /// Live view of a running controller's telemetry (tick rate, latency per stage, base state, contacts, safe mode, faults),
     /// or the live runs on this machine (--list).
@@ -248,8 +251,17 @@ fn main() -> ExitCode {
                 hold: std::time::Duration::from_secs_f64(hold.max(0.0)),
             })
         }
-        Command::Run { config, overrides, duration, realtime, viewer, out, quiet } => {
-            commands::run::run(commands::run::RunOptions { config, overrides, duration, realtime, viewer, out, quiet })
+        Command::Run { config, overrides, duration, realtime, viewer, out, quiet, no_report } => {
+            commands::run::run(commands::run::RunOptions {
+                config,
+                overrides,
+                duration,
+                realtime,
+                viewer,
+                out,
+                quiet,
+                report: !no_report,
+            })
         }
     };
     match result {

@@ -39,7 +39,7 @@ fn push_run(
 ) -> (std::process::Output, serde_json::Value) {
     let dir = run_dir(name);
     let push = format!("scenario.push=[{{ at_s = {at_s}, force_n = {force}, duration_s = 0.1 }}]");
-    let mut args = vec!["--duration", "10", "--set", &push, "--set", IN_PROCESS];
+    let mut args = vec!["--duration", "10", "--no-report", "--set", &push, "--set", IN_PROCESS];
     args.extend(extra);
     let out = stride_run(CONFIG, &dir, "push", &args);
     let s = summary(&dir);
@@ -116,7 +116,7 @@ const TOL_TURN: [f64; 3] = [0.1, 0.1, 0.05];
 
 fn check_case(c: &Case) {
     let dir = run_dir(&format!("walk_{}", c.name));
-    let mut args = vec!["--set", IN_PROCESS];
+    let mut args = vec!["--no-report", "--set", IN_PROCESS];
     for s in c.sets {
         args.extend(["--set", s]);
     }

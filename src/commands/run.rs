@@ -42,6 +42,8 @@ pub struct RunOptions {
     pub viewer: bool,
     pub out: Option<PathBuf>,
     pub quiet: bool,
+    /// Plot the run into `report/`.
+    pub report: bool,
 }
 
 pub fn run(opts: RunOptions) -> Result<(), Failure> {
@@ -53,6 +55,11 @@ pub fn run(opts: RunOptions) -> Result<(), Failure> {
         overrides.push(format!("duration_s={d}"));
     }
     let loaded = load_run_config(&opts.config, &overrides).map_err(|e| Failure::BadInput(e.to_string()))?;
+    if opts.viewer && loaded.config.bridge.kind != BridgeKind::Mujoco {
+        return Err(Failure::BadInput(
+            "--viewer is the Python MuJoCo bridge's viewer: it needs bridge.kind = \"mujoco\"".into(),
+        ));
+    }
     let (mut controller, _loader) = build_controller(&loaded).map_err(|e| Failure::BadInput(e.to_string()))?;
     let dir = folder::create(opts.out.as_deref(), &opts.config)
         .map_err(|e| Failure::Failed(format!("cannot create the run folder: {e}")))?;
@@ -75,7 +82,9 @@ pub fn run(opts: RunOptions) -> Result<(), Failure> {
     let summary = summarize(&loaded, &controller, &stats, &extra);
     std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&summary).expect("json"))
         .map_err(|e| Failure::Failed(format!("cannot write summary.json: {e}")))?;
-    write_report(&loaded, &dir, opts.quiet);
+    if opts.report {
+        write_report(&loaded, &dir, opts.quiet);
+    }
     if !opts.quiet {
         eprintln!("run folder: {}", dir.display());
     }

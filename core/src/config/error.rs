@@ -133,24 +133,51 @@ fn typo_suggestion(message: &str) -> Option<String> {
 }
 
 /// Byte offset of the last segment of a dotted key in TOML text: a `name =`
-/// assignment or a `[table.name]` header (best effort, for cross-checks).
+/// assignment (also inside an inline table) or a `[table.name]` header, never
+/// in a comment (best effort, for cross-checks).
 fn find_key(text: &str, key: &str) -> Option<usize> {
     let last = key.rsplit('.').next().filter(|s| !s.is_empty())?;
+    let is_key_char = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
     let mut offset = 0;
     for line in text.split_inclusive('\n') {
-        let trimmed = line.trim_start();
-        let indent = line.len() - trimmed.len();
-        let is_assignment = trimmed.strip_prefix(last).is_some_and(|r| r.trim_start().starts_with('='));
-        let is_header = trimmed.starts_with('[') && trimmed.trim_end().trim_end_matches(']').ends_with(last);
-        if is_assignment || is_header {
+        let code = without_comment(line);
+        let trimmed = code.trim_start();
+        let indent = code.len() - trimmed.len();
+        let is_header = trimmed.starts_with('[')
+            && trimmed.trim_end().trim_end_matches(']').rsplit(['.', '[']).next() == Some(last);
+        if is_header {
             return Some(offset + indent);
         }
-        if let Some(pos) = line.find(&format!("{last} =")).or_else(|| line.find(&format!("{last}="))) {
+        // `last` as a whole key name followed by `=`.
+        let assignment = code.match_indices(last).find(|&(pos, _)| {
+            let before_ok = !code[..pos].ends_with(is_key_char);
+            let after = &code[pos + last.len()..];
+            before_ok && after.trim_start().starts_with('=') && !after.starts_with(is_key_char)
+        });
+        if let Some((pos, _)) = assignment {
             return Some(offset + pos);
         }
         offset += line.len();
     }
     None
+}
+
+/// `line` up to its comment: the first `#` outside a quoted string.
+fn without_comment(line: &str) -> &str {
+    let mut quote: Option<char> = None;
+    let mut escaped = false;
+    for (i, c) in line.char_indices() {
+        match quote {
+            Some('"') if escaped => escaped = false,
+            Some('"') if c == '\\' => escaped = true,
+            Some(q) if c == q => quote = None,
+            Some(_) => {}
+            None if c == '"' || c == '\'' => quote = Some(c),
+            None if c == '#' => return &line[..i],
+            None => {}
+        }
+    }
+    line
 }
 
 #[cfg(test)]
@@ -192,6 +219,18 @@ mod tests {
         let e = err("name = \"a\"\n[gains]\nkp = \"high\"\nkd = 2.0\n");
         assert_eq!((e.line, e.key.as_str()), (3, "gains.kp"));
         assert!(e.message.contains("expected f64") || e.message.contains("invalid type"), "{}", e.message);
+    }
+
+    #[test]
+    fn keys_are_found_as_whole_names_outside_comments() {
+        let text = "# kp = 5 would be too stiff\n[gains]\nakp = 1.0 # kp = 3 here too\nkp = 2.0\n";
+        let e = ConfigError::at_key(Path::new("x.toml"), "gains.kp", "too stiff").located(text);
+        assert_eq!((e.line, e.column), (4, 1), "{e}");
+        let e = ConfigError::at_key(Path::new("x.toml"), "push.at_s", "late").located("push = [{ at_s = 9.0 }]\n");
+        assert_eq!((e.line, e.column), (1, 11), "{e}");
+        let e = ConfigError::at_key(Path::new("x.toml"), "gains", "x").located("name = \"a # b\"\n[gains]\n");
+        assert_eq!(e.line, 2, "{e}");
+        assert_eq!(without_comment("s = \"a#b\" # c"), "s = \"a#b\" ");
     }
 
     #[test]

@@ -30,7 +30,7 @@ pub struct Trial {
     pub variants: usize,
     /// The table row this sweep belongs to.
     pub row: RowKey,
-    /// Every trial of the sweep: `stride run --quiet --out <out>/NN CONFIG --duration S --set
+    /// Every trial of the sweep: `stride run --quiet --no-report --out <out>/NN CONFIG --duration S --set
     /// scenario.push=… --set <overrides>…`.
     pub run: RunCommand,
     pub push: PushSweep,
@@ -212,7 +212,7 @@ pub fn recovers(run: &RunCommand, at: f64, force: [f64; 3], duration: f64, dir: 
         force[0], force[1], force[2]
     );
     let status = Command::new(std::env::current_exe().map_err(|e| Failure::Failed(e.to_string()))?)
-        .args(["run", "--quiet", "--out"])
+        .args(["run", "--quiet", "--no-report", "--out"])
         .arg(dir)
         .arg(&run.config)
         .args(["--duration", &format!("{}", run.duration_s)])
