@@ -246,19 +246,32 @@ def rolling_mean(x: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate([np.full(pad, np.nan), m, np.full(len(x) - len(m) - pad, np.nan)])
 
 
+def heading_frame(run: Run, vx: np.ndarray, vy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame (vx, vy) turned into the base's heading frame (the frame of the velocity
+    command): forward and sideways, as summary.json's walk figures."""
+    if not run.has("base_qx", "base_qy", "base_qz", "base_qw"):
+        return vx, vy
+    x, y, z, w = (run.cols[f"base_q{a}"] for a in "xyzw")
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    c, s = np.cos(yaw), np.sin(yaw)
+    return c * vx + s * vy, -s * vx + c * vy
+
+
 def fig_velocity(run: Run, out: str):
     dt = float(np.median(np.diff(run.t))) if run.n > 1 else 1e-3
     win = max(1, int(round(0.05 / max(dt, 1e-6))))  # 50 ms moving average
     fig, axes = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True, layout="constrained")
-    for ax, axis, name in zip(axes, "xy", ["forward v_x", "lateral v_y"]):
+    base = heading_frame(run, run.col("base_vx"), run.col("base_vy"))
+    com = heading_frame(run, run.cols["vcom_x"], run.cols["vcom_y"]) if run.has("vcom_x", "vcom_y") else None
+    for k, (ax, axis, name) in enumerate(zip(axes, "xy", ["forward v_x", "sideways v_y"])):
         handles = shade(ax, run)
-        v = run.col(f"base_v{axis}")
+        v = base[k]
         ax.plot(run.t, v, color="tab:blue", lw=0.6, alpha=0.35)
         h1, = ax.plot(run.t, rolling_mean(v, win), color="tab:blue", lw=1.6, label=f"base {name} (50 ms mean)")
         h2, = ax.plot(run.t, run.col(f"cmd_v{axis}"), color="black", lw=1.6, ls="--", label=f"command {name}")
         hs = [h1, h2]
-        if run.has(f"vcom_{axis}"):
-            h3, = ax.plot(run.t, rolling_mean(run.cols[f"vcom_{axis}"], win), color="tab:green", lw=1, alpha=0.8,
+        if com is not None:
+            h3, = ax.plot(run.t, rolling_mean(com[k], win), color="tab:green", lw=1, alpha=0.8,
                           label=f"CoM {name} (50 ms mean)")
             hs.append(h3)
         ax.set_ylabel(f"{name} [m/s]")
@@ -270,7 +283,7 @@ def fig_velocity(run: Run, out: str):
         ax.set_ylim(lo - 0.25 * span, hi + 0.45 * span)
     axes[-1].set_xlabel("t [s]")
     axes[-1].set_xlim(run.t[0], run.t[-1])
-    axes[0].set_title(title_of(run, "Base velocity (world) vs command"))
+    axes[0].set_title(title_of(run, "Base velocity (heading frame) vs command"))
     save(fig, out)
 
 
