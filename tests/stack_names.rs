@@ -1,6 +1,7 @@
 //! Stages and tasks carry the config's names (default: their kind), unique
-//! within a config: they label telemetry columns, faults and the summary, and
-//! two stages of one kind can run side by side.
+//! within a config: they label telemetry columns, faults and the summary.
+//! (Two stages of one plug-in cannot run side by side: both would write its
+//! slots, and a slot has one writer; see `core/src/control/claims.rs`.)
 
 mod common;
 
@@ -20,16 +21,16 @@ fn the_walk_config_names_its_stages_by_kind_and_its_swing_tasks_by_foot() {
 }
 
 #[test]
-fn two_stages_of_one_kind_run_under_their_own_names() {
+fn stages_run_under_their_own_names_at_their_own_rates() {
     let dir = scratch_dir("stack_names");
-    let path = dir.join("two_joint_controllers.toml");
+    let path = dir.join("named_stages.toml");
     let robot = root().join("robots/point_foot");
     std::fs::write(
         &path,
         format!(
             "robot = {robot:?}\nrate_hz = 1000.0\n\n\
-             [[stages]]\nname = \"hold\"\nstage = \"joint_controller\"\nplugin = \"joint_pd\"\n\n\
-             [[stages]]\nname = \"sway\"\nstage = \"joint_controller\"\nplugin = \"joint_pd\"\nrate_hz = 500.0\n"
+             [[stages]]\nname = \"steps\"\nstage = \"planner\"\nplugin = \"dcm_planner\"\nrate_hz = 500.0\n\n\
+             [[stages]]\nname = \"hold\"\nstage = \"joint_controller\"\nplugin = \"joint_pd\"\n"
         ),
     )
     .unwrap();
@@ -37,5 +38,5 @@ fn two_stages_of_one_kind_run_under_their_own_names() {
     let c = build_controller_with(&loaded, &static_registry()).unwrap();
     let stages: Vec<(&str, &str, u64)> =
         c.stages.iter().map(|s| (s.name.as_str(), s.plugin.as_str(), s.divider)).collect();
-    assert_eq!(stages, [("hold", "joint_pd", 1), ("sway", "joint_pd", 2)]);
+    assert_eq!(stages, [("steps", "dcm_planner", 2), ("hold", "joint_pd", 1)]);
 }

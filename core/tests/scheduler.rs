@@ -1,12 +1,13 @@
 //! The scheduler's contract, in process: stages run in order at their own
 //! rates, a panicking plug-in is caught at the boundary and puts the
-//! controller in safe mode with the plug-in named, and a non-finite command
-//! never leaves the controller.
+//! controller in safe mode with the plug-in named, a non-finite command
+//! never leaves the controller, and a stage using a slot it did not claim
+//! faults.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use stride_core::control::{
-    ControlFrame, OperatorCommand, Stage, StageError, StageKind, Task, TaskOutput, TickContext,
+    Claims, FrameAccess, OperatorCommand, Slot, Stage, StageError, StageKind, Task, TaskOutput, TickContext,
 };
 use stride_core::plugin::{GuardedStage, GuardedTask, TaskFaults};
 use stride_core::robot::Robot;
@@ -22,12 +23,12 @@ struct Probe {
 }
 
 impl Stage for Probe {
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
         self.ticks.fetch_add(1, Ordering::Relaxed);
         if self.panic_at == Some(ctx.tick) {
             panic!("probe exploded at tick {}", ctx.tick);
         }
-        frame.command.tau_ff.iter_mut().for_each(|t| *t = self.torque);
+        frame.command.write()?.tau_ff.iter_mut().for_each(|t| *t = self.torque);
         Ok(())
     }
 }
@@ -36,16 +37,24 @@ fn robot() -> Robot {
     Robot::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/point_foot")).unwrap()
 }
 
-fn slot(name: &str, divider: u64, probe: Probe) -> StageSlot {
+/// What a joint controller claims.
+const WRITES_COMMAND: Claims = Claims::new(&[], &[Slot::Command]);
+
+fn slot_with(name: &str, divider: u64, claims: Claims, stage: impl Stage + 'static) -> StageSlot {
     StageSlot {
         name: name.into(),
         plugin: name.into(),
         tasks: Vec::new(),
         kind: StageKind::JointController,
+        claims,
         divider,
-        stage: GuardedStage::new(name, Box::new(probe)),
+        stage: GuardedStage::new(name, Box::new(stage)),
         timing: LatencyHistogram::new(),
     }
+}
+
+fn slot(name: &str, divider: u64, probe: Probe) -> StageSlot {
+    slot_with(name, divider, WRITES_COMMAND, probe)
 }
 
 fn standing_state(robot: &Robot) -> State {
@@ -145,11 +154,11 @@ impl Task for Fragile {
         assert!(!self.panic_in_dim, "no rows today");
         3
     }
-    fn active(&self, ctx: &TickContext, _frame: &ControlFrame) -> bool {
+    fn active(&self, ctx: &TickContext, _frame: &FrameAccess) -> Result<bool, StageError> {
         assert!(ctx.tick < self.panic_from, "cannot tell at tick {}", ctx.tick);
-        true
+        Ok(true)
     }
-    fn update(&mut self, _: &TickContext, _: &ControlFrame, _: &mut TaskOutput) -> Result<(), StageError> {
+    fn update(&mut self, _: &TickContext, _: &FrameAccess, _: &mut TaskOutput) -> Result<(), StageError> {
         Ok(())
     }
 }
@@ -161,8 +170,13 @@ struct Holder {
 }
 
 impl Stage for Holder {
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
-        self.rows = self.tasks.iter().filter(|t| t.active(ctx, frame)).map(|t| t.dim()).sum();
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
+        self.rows = 0;
+        for t in &self.tasks {
+            if t.active(ctx, frame)? {
+                self.rows += t.dim();
+            }
+        }
         Ok(())
     }
 }
@@ -177,6 +191,7 @@ fn holder_controller(task: Fragile) -> Controller {
         plugin: "holder".into(),
         tasks: vec!["fragile".into()],
         kind: StageKind::KinematicWbc,
+        claims: Claims::new(&[], &[Slot::Joints]),
         divider: 1,
         stage: GuardedStage::new("stage 'holder'", Box::new(stage)).with_task_faults(faults),
         timing: LatencyHistogram::new(),
@@ -217,7 +232,7 @@ impl Stage for Unstartable {
     fn start(&mut self, _robot: &Robot) -> Result<(), StageError> {
         Err(StageError::new("the motors are not powered"))
     }
-    fn process(&mut self, _: &TickContext, _: &mut ControlFrame) -> Result<(), StageError> {
+    fn process(&mut self, _: &TickContext, _: &mut FrameAccess) -> Result<(), StageError> {
         Ok(())
     }
 }
@@ -225,15 +240,7 @@ impl Stage for Unstartable {
 #[test]
 fn a_failing_start_is_one_fault_and_safe_mode() {
     let robot = robot();
-    let slot = StageSlot {
-        name: "power".into(),
-        plugin: "unstartable".into(),
-        tasks: Vec::new(),
-        kind: StageKind::JointController,
-        divider: 1,
-        stage: GuardedStage::new("stage 'power' (plug-in unstartable)", Box::new(Unstartable)),
-        timing: LatencyHistogram::new(),
-    };
+    let slot = slot_with("power", 1, WRITES_COMMAND, Unstartable);
     let mut c = Controller::new(robot.clone(), vec![slot], 1000.0);
     let fault = c.start().unwrap_err().clone();
     assert_eq!(fault.source, "power");
@@ -244,4 +251,43 @@ fn a_failing_start_is_one_fault_and_safe_mode() {
     let state = standing_state(&robot);
     assert_eq!(c.update(&state, OperatorCommand::default()).mode, CommandMode::Damping);
     assert_eq!(c.faults.len(), 1);
+}
+
+/// Writes the command, and reads `plan` when told to.
+struct Nosy {
+    read_plan: bool,
+}
+
+impl Stage for Nosy {
+    fn process(&mut self, _: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
+        if self.read_plan {
+            let _ = frame.plan.read()?;
+        }
+        frame.command.write()?.tau_ff.fill(0.0);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_stage_using_a_slot_it_did_not_claim_faults() {
+    let robot = robot();
+    let state = standing_state(&robot);
+    // Reading an unclaimed slot.
+    let mut c =
+        Controller::new(robot.clone(), vec![slot_with("nosy", 1, WRITES_COMMAND, Nosy { read_plan: true })], 1000.0);
+    assert_eq!(c.update(&state, OperatorCommand::default()).mode, CommandMode::Damping);
+    let f = &c.faults[0];
+    assert_eq!(f.source, "nosy");
+    assert!(f.message.contains("failed in process: read `plan` without claiming it"), "{}", f.message);
+    // Writing a slot claimed for reading only.
+    let reads_command = Claims::new(&[Slot::Command], &[]);
+    let mut c =
+        Controller::new(robot.clone(), vec![slot_with("reader", 1, reads_command, Nosy { read_plan: false })], 1000.0);
+    c.update(&state, OperatorCommand::default());
+    assert!(c.faults[0].message.contains("wrote `command` without claiming it"), "{}", c.faults[0].message);
+    // Claimed: no fault.
+    let claims = Claims::new(&[Slot::Plan], &[Slot::Command]);
+    let mut c = Controller::new(robot, vec![slot_with("claimed", 1, claims, Nosy { read_plan: true })], 1000.0);
+    assert_eq!(c.update(&state, OperatorCommand::default()).mode, CommandMode::Torque);
+    assert!(c.faults.is_empty(), "{:?}", c.faults);
 }

@@ -14,10 +14,10 @@ pub fn run(extra: &[PathBuf]) -> Result<(), Failure> {
         println!("{} {} ({})", p.manifest.crate_name, p.manifest.version, p.path.display());
         println!("  built with {}", p.record);
         for s in &p.manifest.stages {
-            println!("  stage {:<24} kind {}", s.name, s.kind.as_str());
+            println!("  stage {:<24} kind {:<16} {}", s.name, s.kind.as_str(), s.claims);
         }
         for t in &p.manifest.tasks {
-            println!("  task  {:<24}", t.name);
+            println!("  task  {:<24} reads {}", t.name, t.reads);
         }
     }
     for e in &loader.refused {

@@ -1,8 +1,10 @@
 //! [`ControlFrame`]: the typed data the stages of one tick hand each other.
 //! Every field is sized once for the robot, so filling it allocates nothing.
 //!
-//! planner → `plan`; swing → `swing`; balance → `forces`; kinematic WBC →
-//! `joints`; dynamic WBC (or a joint controller) → `command`.
+//! Each field is a [`Slot`](super::Slot) with one writer: usually planner →
+//! `plan`; swing → `swing`; balance → `forces`; kinematic WBC → `joints`;
+//! dynamic WBC (or a joint controller) → `command`. A stage sees the frame
+//! only through its claims ([`claims`](super::claims)).
 
 use crate::robot::Robot;
 use crate::wire::Command;

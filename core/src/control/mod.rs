@@ -1,12 +1,15 @@
 //! The controller's data flow, as plug-ins see it: what a tick reads
 //! ([`TickContext`], with the robot's dynamics computed once per tick in
 //! [`RobotDynamics`]), what the stages hand each other ([`ControlFrame`]), and
-//! the traits a plug-in implements ([`Stage`], [`Task`]).
+//! the traits a plug-in implements ([`Stage`], [`Task`]), with what each
+//! stage reads and writes of the frame ([`claims`]).
 
+pub mod claims;
 mod dynamics;
 mod frame;
 mod stage;
 
+pub use claims::{Claims, FrameAccess, Slot, SlotAccess, Slots};
 pub use dynamics::RobotDynamics;
 pub use frame::{ContactForce, ContactPlan, ControlFrame, JointReference, Phase, Plan, SwingReference};
 pub use stage::{

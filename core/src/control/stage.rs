@@ -2,9 +2,10 @@
 //! swing, balance, kinematic WBC, dynamic WBC, or a whole joint controller)
 //! and a [`Task`] kind for task-priority stacks. Both follow a small
 //! lifecycle: created from TOML parameters (`create`), `start`, `process`
-//! every tick, `stop`.
+//! every tick, `stop`. What each reads and writes of the frame is its claim
+//! (see [`claims`](super::claims)).
 
-use super::{ControlFrame, Phase, RobotDynamics};
+use super::{Claims, FrameAccess, Phase, RobotDynamics, Slots};
 use crate::config::ConfigError;
 use crate::robot::Robot;
 use crate::wire::State;
@@ -14,8 +15,10 @@ use std::cell::RefCell;
 use std::ops::Range;
 use std::path::Path;
 
-/// Where a stage sits in the tick. Stages run in config order; the kind
-/// documents which part of the [`ControlFrame`] a stage writes.
+/// The role of a stage in the tick, as configs name it (`stage = "balance"`):
+/// it must match the plug-in's. What a stage reads and writes is not its
+/// kind's but its [`Claims`] ([`StagePlugin::CLAIMS`]); the slots below are
+/// the usual ones.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 #[repr(u8)]
@@ -28,7 +31,7 @@ pub enum StageKind {
     Balance,
     /// Reads `plan`, `swing`, writes `joints`.
     KinematicWbc,
-    /// Reads `joints`, `forces`, writes `command`.
+    /// Reads `plan`, `joints`, `forces`, writes `command`.
     DynamicWbc,
     /// Writes `command` directly (e.g. joint PD).
     JointController,
@@ -89,9 +92,10 @@ pub trait Stage: Send {
     fn start(&mut self, _robot: &Robot) -> Result<(), StageError> {
         Ok(())
     }
-    /// One tick: read `ctx` and the frame's earlier outputs, write this
-    /// stage's outputs. Must not allocate, block or log synchronously.
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError>;
+    /// One tick: read `ctx` and the slots of the frame this stage reads,
+    /// write the slots it claims (`frame` gives access to those alone). Must
+    /// not allocate, block or log synchronously.
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError>;
     /// Called once after the last tick.
     fn stop(&mut self) {}
     /// Counters for the run summary (e.g. `qp_failures`), read outside the tick.
@@ -101,10 +105,16 @@ pub trait Stage: Send {
 }
 
 /// A stage kind a plug-in exports: its name (as configs refer to it), its
-/// [`StageKind`] and how to build it from its TOML parameters.
+/// [`StageKind`], what it reads and writes, and how to build it from its
+/// TOML parameters.
 pub trait StagePlugin: Stage + Sized + 'static {
     const NAME: &'static str;
     const KIND: StageKind;
+    /// The slots of the frame it reads (written by earlier stages) and those
+    /// it writes (it is their only writer), e.g.
+    /// `Claims::new(&[Slot::Plan], &[Slot::Swing])`. A stage holding a task
+    /// stack also reads what its tasks read.
+    const CLAIMS: Claims;
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError>;
 }
 
@@ -139,17 +149,21 @@ impl TaskOutput {
 pub trait Task: Send {
     /// Rows of this task (fixed after creation).
     fn dim(&self) -> usize;
-    /// Whether the task applies this tick (e.g. a swing-foot task only while swinging).
-    fn active(&self, _ctx: &TickContext, _frame: &ControlFrame) -> bool {
-        true
+    /// Whether the task applies this tick (e.g. a swing-foot task only while
+    /// swinging). `frame` is the view of the stage holding the task, read-only.
+    fn active(&self, _ctx: &TickContext, _frame: &FrameAccess) -> Result<bool, StageError> {
+        Ok(true)
     }
     /// Fills `out` (already sized `dim × nv`).
-    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError>;
+    fn update(&mut self, ctx: &TickContext, frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError>;
 }
 
 /// A task kind a plug-in exports.
 pub trait TaskPlugin: Task + Sized + 'static {
     const NAME: &'static str;
+    /// The slots of the frame it reads (tasks write none); the stage holding
+    /// it reads them too, so an earlier stage must write them.
+    const READS: Slots;
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError>;
 }
 

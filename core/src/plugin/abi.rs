@@ -4,9 +4,11 @@ use std::fmt;
 use std::mem::MaybeUninit;
 
 /// Bumped whenever the plug-in boundary or this record changes shape
-/// (2: the record gained `source_hash`). Fields are only ever appended to
-/// the record, so every version starts with version 1's fields.
-pub const ABI_VERSION: u32 = 2;
+/// (2: the record gained `source_hash`; 3: the manifest's stage and task
+/// entries carry their claims, and stages get a `FrameAccess`). Fields are
+/// only ever appended to the record, so every version starts with version
+/// 1's fields.
+pub const ABI_VERSION: u32 = 3;
 
 /// A NUL-padded string of at most `N` bytes, C-compatible.
 #[repr(C)]
@@ -166,6 +168,8 @@ const fn layout_fingerprint() -> u64 {
         size_of::<TaskOutput>(),
         size_of::<crate::config::ConfigError>(),
         size_of::<super::PluginManifest>(),
+        size_of::<super::StageEntry>(),
+        size_of::<super::TaskEntry>(),
     ];
     let mut hash: u64 = 0xcbf29ce484222325;
     let mut i = 0;

@@ -1,10 +1,10 @@
 //! Panics stop at the plug-in boundary: every call into plug-in code goes
 //! through `catch_unwind` and a panic becomes a [`StageError`] naming the
-//! stage or task. A task's `dim` and `active` cannot return an error, so a
-//! panic there is recorded in the [`TaskFaults`] its stage shares, and the
-//! stage's call returns it as an error: every panic is a fault.
+//! stage or task. A task's `dim` cannot return an error, so a panic there
+//! is recorded in the [`TaskFaults`] its stage shares, and the stage's call
+//! returns it as an error: every panic is a fault.
 
-use crate::control::{ControlFrame, Stage, StageError, Task, TaskOutput, TickContext};
+use crate::control::{FrameAccess, Stage, StageError, Task, TaskOutput, TickContext};
 use crate::robot::Robot;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::{Arc, OnceLock};
@@ -25,7 +25,7 @@ fn guarded<T>(who: &str, what: &str, f: impl FnOnce() -> Result<T, StageError>) 
     }
 }
 
-/// The first panic in a task's `dim` or `active`, shared by a stage and the
+/// The first panic in a task's `dim`, shared by a stage and the
 /// tasks of its stack. Reading it is a load; writing happens once, on a fault.
 #[derive(Clone, Default)]
 pub struct TaskFaults(Arc<OnceLock<String>>);
@@ -72,7 +72,7 @@ impl Stage for GuardedStage {
         guarded(&self.name, "start", || self.inner.start(robot))?;
         self.check_tasks()
     }
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
         let inner = &mut self.inner;
         guarded(&self.name, "process", || inner.process(ctx, frame))?;
         self.check_tasks()
@@ -99,7 +99,7 @@ pub struct GuardedTask {
 
 impl GuardedTask {
     /// `faults` is shared with the stage holding the task, which reports a
-    /// panic in `dim` or `active` as its own error.
+    /// panic in `dim` as its own error.
     pub fn new(name: impl Into<String>, inner: Box<dyn Task>, faults: TaskFaults) -> Self {
         GuardedTask { name: name.into(), inner, faults }
     }
@@ -118,11 +118,10 @@ impl Task for GuardedTask {
     fn dim(&self) -> usize {
         self.infallible("dim", 0, || self.inner.dim())
     }
-    /// A panic gives an inactive task, and faults the stage.
-    fn active(&self, ctx: &TickContext, frame: &ControlFrame) -> bool {
-        self.infallible("active", false, || self.inner.active(ctx, frame))
+    fn active(&self, ctx: &TickContext, frame: &FrameAccess) -> Result<bool, StageError> {
+        guarded(&self.name, "active", || self.inner.active(ctx, frame))
     }
-    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+    fn update(&mut self, ctx: &TickContext, frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError> {
         let inner = &mut self.inner;
         guarded(&self.name, "update", || inner.update(ctx, frame, out))
     }

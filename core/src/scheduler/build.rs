@@ -1,10 +1,12 @@
 //! Building a [`Controller`] from a loaded config: the robot, the plug-ins
 //! (found by [`PluginLoader`]), each stage and its task stack, with every
-//! cross-check done here, before anything runs.
+//! cross-check done here, before anything runs: among them, that the
+//! stages' claims chain ([`DataFlow`]).
 
 use super::{Controller, StageSlot, timing::LatencyHistogram};
 use crate::config::{ConfigError, LoadedConfig};
-use crate::control::Params;
+use crate::control::claims::{ClaimError, DataFlow};
+use crate::control::{Params, Slots};
 use crate::plugin::{GuardedStage, GuardedTask, PluginError, PluginLoader, PluginRegistry, TaskFaults};
 use crate::robot::{Robot, RobotError};
 use std::path::{Path, PathBuf};
@@ -74,6 +76,17 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
     let mut stage_names: Vec<(String, String)> = Vec::with_capacity(cfg.stages.len());
     let mut task_names: Vec<(String, String)> = Vec::new();
     let starts: Vec<usize> = cfg.stages.iter().map(|s| s.span().start).collect();
+    let mut flow = DataFlow::new();
+    // Why a stage's (or its task's) claim is rejected, for the message.
+    let claim_error = |who: String, e: ClaimError| match e {
+        ClaimError::Unwritten { slot } => format!(
+            "{who} reads `{slot}`, but no earlier stage writes it: expected a stage writing `{slot}` above this one (stages run in config order)"
+        ),
+        ClaimError::SecondWriter { slot, writer } => format!(
+            "{who} writes `{slot}`, which `stages[{writer}]` (plug-in '{}') already writes: expected one writer per slot",
+            cfg.stages[writer].get_ref().plugin
+        ),
+    };
     for (i, spanned) in cfg.stages.iter().enumerate() {
         let span = stage_span(text, spanned.span(), starts.get(i + 1).copied());
         let stage = spanned.get_ref();
@@ -109,7 +122,9 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
         }
         unique_name(&mut stage_names, &stage_name, &key, "stage")
             .map_err(|msg| here(if stage.name.is_some() { "name" } else { "stage" }, msg))?;
-        // Panics in a task's `dim` or `active` land here and fault the stage that holds the task.
+        flow.add(i, entry.claims).map_err(|e| here("plugin", claim_error(format!("plug-in '{}'", stage.plugin), e)))?;
+        let mut task_reads = Slots::NONE;
+        // Panics in a task's `dim` land here and fault the stage that holds the task.
         let task_faults = TaskFaults::default();
         let mut tasks = Vec::with_capacity(stage.tasks.len());
         let mut stack = Vec::with_capacity(stage.tasks.len());
@@ -126,6 +141,11 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
                 ),
                 other => plugin_err(other),
             })?;
+            flow.check_reads(task_entry.reads, entry.claims.writes).map_err(|e| {
+                ConfigError::at_key(file, format!("{task_key}.kind"), claim_error(format!("task kind '{kind}'"), e))
+                    .located_in(text, span.clone())
+            })?;
+            task_reads = task_reads.union(task_entry.reads);
             let mut table = task.clone();
             table.remove("kind");
             // `name` labels the task in faults and messages; it is not a task parameter.
@@ -166,6 +186,7 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
             plugin: stage.plugin.clone(),
             tasks: stack,
             kind: stage.stage,
+            claims: entry.claims.reading(task_reads),
             divider: divider as u64,
             stage: GuardedStage::new(label, created).with_task_faults(task_faults),
             timing: LatencyHistogram::new(),

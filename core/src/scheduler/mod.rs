@@ -14,7 +14,7 @@ pub mod timing;
 pub use build::{BuildError, build_controller, build_controller_with, robot_dir};
 pub use scenario::Scenario;
 
-use crate::control::{ControlFrame, OperatorCommand, RobotDynamics, Stage, StageKind, TickContext};
+use crate::control::{Claims, ControlFrame, OperatorCommand, RobotDynamics, Stage, StageKind, TickContext};
 use crate::plugin::GuardedStage;
 use crate::robot::Robot;
 use crate::wire::{Command, State};
@@ -33,6 +33,8 @@ pub struct StageSlot {
     /// The names of its task stack, highest priority first (empty without one).
     pub tasks: Vec<String>,
     pub kind: StageKind,
+    /// What it reads and writes of the frame (its plug-in's claims and what its tasks read).
+    pub claims: Claims,
     /// Runs every `divider` ticks.
     pub divider: u64,
     pub stage: GuardedStage,
@@ -150,8 +152,9 @@ impl Controller {
                     dynamics: &self.dynamics,
                     operator,
                 };
+                let mut frame = self.frame.access(slot.claims);
                 let t0 = Instant::now();
-                let result = slot.stage.process(&ctx, &mut self.frame);
+                let result = slot.stage.process(&ctx, &mut frame);
                 let ns = t0.elapsed().as_nanos() as u64;
                 slot.timing.record(ns);
                 self.last_stage_ns[k + 1] = ns;

@@ -35,7 +35,7 @@
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use stride_core::config::ConfigError;
-use stride_core::control::{ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, TickContext};
+use stride_core::control::{Claims, FrameAccess, Params, Slot, Stage, StageError, StageKind, StagePlugin, TickContext};
 use stride_core::robot::Robot;
 use stride_core::wire::CommandMode;
 
@@ -136,6 +136,8 @@ fn per_joint(
 impl StagePlugin for PostureHold {
     const NAME: &'static str = "posture_hold";
     const KIND: StageKind = StageKind::JointController;
+    /// Reads nothing of the frame (the posture and gains are its own); writes the command.
+    const CLAIMS: Claims = Claims::new(&[], &[Slot::Command]);
 
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: PostureHoldParams = params.parse()?;
@@ -183,7 +185,7 @@ impl Stage for PostureHold {
         Ok(())
     }
 
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
         if !ctx.time.is_finite() {
             // Allocating here is fine: an error ends normal operation (safe mode).
             return Err(StageError::new(format!("non-finite time {}", ctx.time)));
@@ -193,7 +195,7 @@ impl Stage for PostureHold {
         self.last_scale = s;
         let gravity = &ctx.dynamics.data.gravity_torque;
         let offset = ctx.robot.model.nv - self.posture.len();
-        let cmd = &mut frame.command;
+        let cmd = frame.command.write()?;
         cmd.mode = CommandMode::Torque;
         for j in 0..self.posture.len() {
             cmd.q_des[j] = self.posture[j];

@@ -5,7 +5,7 @@ use super::*;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
-use stride_core::control::{OperatorCommand, RobotDynamics};
+use stride_core::control::{ControlFrame, OperatorCommand, RobotDynamics};
 use stride_core::toml;
 use stride_core::wire::State;
 
@@ -100,7 +100,7 @@ fn stiffness_ramps_smoothly_from_the_first_tick() {
     let mut frame = ControlFrame::new(&f.robot);
     let t0 = 5.0; // the ramp starts at the first tick, whatever the clock says
     let mut kp_at = |stage: &mut PostureHold, t: f64| {
-        stage.process(&f.ctx(t), &mut frame).unwrap();
+        stage.process(&f.ctx(t), &mut frame.access(PostureHold::CLAIMS)).unwrap();
         frame.command.kp[0]
     };
     assert!((kp_at(&mut stage, t0) - 20.0).abs() < 1e-12);
@@ -124,7 +124,7 @@ fn command_is_posture_pd_plus_gravity_feed_forward() {
     let f = Fixture::new();
     let mut stage = create("ramp_s = 0.0\nposture = { left_knee = -0.9 }", &f.robot).unwrap();
     let mut frame = ControlFrame::new(&f.robot);
-    stage.process(&f.ctx(0.0), &mut frame).unwrap();
+    stage.process(&f.ctx(0.0), &mut frame.access(PostureHold::CLAIMS)).unwrap();
     let cmd = &frame.command;
     assert_eq!(cmd.mode, CommandMode::Torque);
     let names: Vec<&str> = f.robot.model.actuated_joint_names().collect();
@@ -139,7 +139,7 @@ fn command_is_posture_pd_plus_gravity_feed_forward() {
     assert!(g.rows(6, names.len()).iter().any(|x| x.abs() > 1e-3), "the legs do carry weight");
 
     let mut no_ff = create("gravity_compensation = false", &f.robot).unwrap();
-    no_ff.process(&f.ctx(0.0), &mut frame).unwrap();
+    no_ff.process(&f.ctx(0.0), &mut frame.access(PostureHold::CLAIMS)).unwrap();
     assert!(frame.command.tau_ff.iter().all(|&t| t == 0.0));
 }
 
@@ -170,10 +170,10 @@ fn process_allocates_nothing() {
     let f = Fixture::new();
     let mut stage = create("ramp_s = 0.5", &f.robot).unwrap();
     let mut frame = ControlFrame::new(&f.robot);
-    stage.process(&f.ctx(0.0), &mut frame).unwrap();
+    stage.process(&f.ctx(0.0), &mut frame.access(PostureHold::CLAIMS)).unwrap();
     let before = allocations();
     for i in 1..1000 {
-        stage.process(&f.ctx(i as f64 * 1e-3), &mut frame).unwrap();
+        stage.process(&f.ctx(i as f64 * 1e-3), &mut frame.access(PostureHold::CLAIMS)).unwrap();
     }
     assert_eq!(allocations() - before, 0);
 }
@@ -183,5 +183,5 @@ fn non_finite_time_is_an_error_not_a_panic() {
     let f = Fixture::new();
     let mut stage = create("", &f.robot).unwrap();
     let mut frame = ControlFrame::new(&f.robot);
-    assert!(stage.process(&f.ctx(f64::NAN), &mut frame).is_err());
+    assert!(stage.process(&f.ctx(f64::NAN), &mut frame.access(PostureHold::CLAIMS)).is_err());
 }

@@ -41,7 +41,9 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
 use serde::Deserialize;
 use stride_core::config::ConfigError;
-use stride_core::control::{ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, TickContext};
+use stride_core::control::{
+    Claims, FrameAccess, Params, Plan, Slot, Stage, StageError, StageKind, StagePlugin, TickContext,
+};
 use stride_core::qp::{QpBackend, QpError, QpProblem, QpSolver, make_solver};
 use stride_core::robot::Robot;
 use stride_core::spatial::{log3, skew};
@@ -157,6 +159,8 @@ fn nonneg(a: &[f64]) -> bool {
 impl StagePlugin for CentroidalBalance {
     const NAME: &'static str = "centroidal_balance";
     const KIND: StageKind = StageKind::Balance;
+    /// Reads the plan (CoM and base references, stance); writes the contact forces.
+    const CLAIMS: Claims = Claims::new(&[Slot::Plan], &[Slot::Forces]);
 
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: BalanceParams = params.parse()?;
@@ -252,19 +256,18 @@ impl CentroidalBalance {
     }
 
     /// `log(R_d Rᵀ)` (world axes) of the base orientation.
-    pub fn orientation_error(ctx: &TickContext, frame: &ControlFrame) -> Vector3<f64> {
-        log3(&(frame.plan.base_rotation * ctx.dynamics.data.o_m_i[1].rotation.transpose()))
+    pub fn orientation_error(ctx: &TickContext, plan: &Plan) -> Vector3<f64> {
+        log3(&(plan.base_rotation * ctx.dynamics.data.o_m_i[1].rotation.transpose()))
     }
 
     /// The desired centroidal wrench `b_d` of the seed's PD (see the crate docs).
-    pub fn wrench_target(&self, ctx: &TickContext, frame: &ControlFrame) -> Vector6<f64> {
-        self.wrench_target_for(ctx, frame, &Self::orientation_error(ctx, frame))
+    pub fn wrench_target(&self, ctx: &TickContext, plan: &Plan) -> Vector6<f64> {
+        self.wrench_target_for(ctx, plan, &Self::orientation_error(ctx, plan))
     }
 
     /// [`Self::wrench_target`] with the orientation error `e = log(R_d Rᵀ)` already computed.
-    fn wrench_target_for(&self, ctx: &TickContext, frame: &ControlFrame, e: &Vector3<f64>) -> Vector6<f64> {
+    fn wrench_target_for(&self, ctx: &TickContext, plan: &Plan, e: &Vector3<f64>) -> Vector6<f64> {
         let d = &ctx.dynamics.data;
-        let plan = &frame.plan;
         let acc = self.com_kp.component_mul(&(plan.com - d.com))
             + self.com_kd.component_mul(&(plan.com_velocity - d.vcom))
             + plan.com_acceleration;
@@ -390,8 +393,9 @@ impl CentroidalBalance {
 }
 
 impl Stage for CentroidalBalance {
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
-        let e = Self::orientation_error(ctx, frame);
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
+        let plan = frame.plan.read()?;
+        let e = Self::orientation_error(ctx, plan);
         if self.ori_ki != Vector3::zeros() {
             let lim = self.ori_integral_limit;
             for a in 0..3 {
@@ -401,23 +405,23 @@ impl Stage for CentroidalBalance {
                 }
             }
         }
-        let b = self.wrench_target_for(ctx, frame, &e);
+        let b = self.wrench_target_for(ctx, plan, &e);
         let nc = self.stance.len();
         // Stance flags copied without allocating (the plan is sized for the robot).
         let mut mask = [false; 16];
         let use_mask = nc <= mask.len();
         if use_mask {
             for (k, m) in mask.iter_mut().enumerate().take(nc) {
-                *m = frame.plan.contacts.get(k).is_some_and(|c| c.stance);
+                *m = plan.contacts.get(k).is_some_and(|c| c.stance);
             }
             let _ = self.distribute(ctx, &mask[..nc], &b);
         } else {
             let stance = std::mem::take(&mut self.stance);
-            let flags: Vec<bool> = frame.plan.contacts.iter().map(|c| c.stance).collect();
+            let flags: Vec<bool> = plan.contacts.iter().map(|c| c.stance).collect();
             self.stance = stance;
             let _ = self.distribute(ctx, &flags, &b);
         }
-        for (k, out) in frame.forces.iter_mut().enumerate().take(nc) {
+        for (k, out) in frame.forces.write()?.iter_mut().enumerate().take(nc) {
             out.active = self.stance[k];
             out.force = self.forces[k];
         }

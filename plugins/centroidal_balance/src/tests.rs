@@ -131,7 +131,7 @@ fn standing_holds_the_weight_and_bad_input_falls_back() {
     let fx = Fixture::point_foot();
     let mut bal = make("", &fx);
     let mut frame = fx.frame();
-    bal.process(&fx.ctx(), &mut frame).unwrap();
+    bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
     let total: Vector3<f64> = frame.forces.iter().map(|f| f.force).sum();
     let mg = bal.mass * 9.81;
     assert!((total - Vector3::new(0.0, 0.0, mg)).norm() < 1e-2 * mg, "total {total}");
@@ -141,12 +141,12 @@ fn standing_holds_the_weight_and_bad_input_falls_back() {
     assert!((i - i.transpose()).norm() < 1e-12 && i.symmetric_eigenvalues().min() > 0.0);
 
     frame.plan.com.x = f64::NAN;
-    bal.process(&fx.ctx(), &mut frame).unwrap();
+    bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
     assert_eq!(bal.counters(), vec![("qp_failures", 1.0)]);
     assert!(frame.forces.iter().all(|f| f.force.iter().all(|x| x.is_finite())));
     frame.plan.contacts[1].stance = false;
     frame.plan.com.x = 0.0;
-    bal.process(&fx.ctx(), &mut frame).unwrap();
+    bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
     assert!(!frame.forces[1].active && frame.forces[1].force == Vector3::zeros());
 }
 
@@ -171,7 +171,7 @@ fn runs_on_the_wheel_legged_humanoid() {
     let fx = Fixture::new("wheel_legged_humanoid");
     let mut bal = make("cone_frame = 'contact'", &fx);
     let mut frame = fx.frame();
-    bal.process(&fx.ctx(), &mut frame).unwrap();
+    bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
     let total: Vector3<f64> = frame.forces.iter().map(|f| f.force).sum();
     assert!((total.z - bal.mass * 9.81).abs() < 0.02 * bal.mass * 9.81, "{total}");
 }
@@ -189,7 +189,7 @@ fn timing_point_foot() {
             let mut t = Vec::new();
             for _ in 0..2000 {
                 let s = std::time::Instant::now();
-                bal.process(&fx.ctx(), &mut frame).unwrap();
+                bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
                 t.push(s.elapsed().as_secs_f64() * 1e6);
             }
             println!(
@@ -206,8 +206,8 @@ fn momentum_damping_adds_minus_kh_times_centroidal_angular_momentum() {
     let mut fx = Fixture::point_foot();
     fx.randomize(3, 0.1, 0.8);
     let frame = fx.frame();
-    let plain = make("", &fx).wrench_target(&fx.ctx(), &frame);
-    let damped = make("momentum_kd = [1.0, 2.0, 5.0]", &fx).wrench_target(&fx.ctx(), &frame);
+    let plain = make("", &fx).wrench_target(&fx.ctx(), &frame.plan);
+    let damped = make("momentum_kd = [1.0, 2.0, 5.0]", &fx).wrench_target(&fx.ctx(), &frame.plan);
     // ω_d = 0 in the fixture's plan, so the added torque is −K_h k_G with k_G = (A_G v)_angular,
     // checked against the CCRBA directly.
     let mut data = stride_core::model::Data::new(&fx.robot.model);
@@ -235,17 +235,17 @@ fn orientation_integral_accumulates_the_error_and_is_clamped() {
     let izz = CentroidalBalance::composite_inertia(&fx.ctx())[(2, 2)];
     let ctx = fx.ctx(); // dt = 1 ms
     for _ in 0..300 {
-        bal.process(&ctx, &mut frame).unwrap();
+        bal.process(&ctx, &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
     }
     // ∫e dt = 0.1 · 0.3 s = 0.03 rad·s (below the 0.05 clamp): τ_z = I_zz·k_i·0.03
-    let tau = bal.wrench_target(&ctx, &frame)[5];
+    let tau = bal.wrench_target(&ctx, &frame.plan)[5];
     let inertia = CentroidalBalance::composite_inertia(&ctx);
     let want = (inertia * Vector3::new(0.0, 0.0, 2.0 * 0.03))[2];
     assert!((tau - want).abs() < 1e-6 * want.abs().max(1.0), "{tau} vs {want} (I_zz {izz})");
     for _ in 0..1000 {
-        bal.process(&ctx, &mut frame).unwrap();
+        bal.process(&ctx, &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
     }
-    let tau = bal.wrench_target(&ctx, &frame)[5];
+    let tau = bal.wrench_target(&ctx, &frame.plan)[5];
     let want = (inertia * Vector3::new(0.0, 0.0, 2.0 * 0.05))[2];
     assert!((tau - want).abs() < 1e-6 * want.abs().max(1.0), "clamped: {tau} vs {want}");
 }

@@ -100,7 +100,7 @@ use serde::Deserialize;
 use step_qp::{StepInputs, StepQp, StepSolution, Weights};
 use stride_core::config::ConfigError;
 use stride_core::control::{
-    ControlFrame, Params, Phase, RobotDynamics, Stage, StageError, StageKind, StagePlugin, TickContext,
+    Claims, FrameAccess, Params, Phase, RobotDynamics, Slot, Stage, StageError, StageKind, StagePlugin, TickContext,
 };
 use stride_core::nalgebra::{DVector, Matrix3, Vector3};
 use stride_core::qp::QpBackend;
@@ -599,7 +599,8 @@ struct TickParams {
 }
 
 impl Stage for DcmPlanner {
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
+        let plan = frame.plan.write()?;
         let dynm = ctx.dynamics;
         let p = TickParams {
             first_stance: self.params.first_stance,
@@ -611,7 +612,7 @@ impl Stage for DcmPlanner {
         let (il, ir) = (self.idx[0], self.idx[1]);
         if il >= dynm.contact_points.len()
             || ir >= dynm.contact_points.len()
-            || frame.plan.contacts.len() < dynm.contact_points.len()
+            || plan.contacts.len() < dynm.contact_points.len()
         {
             return Err(StageError::new("dcm_planner: contact count differs from the robot it was created for"));
         }
@@ -728,7 +729,6 @@ impl Stage for DcmPlanner {
         }
 
         // --- plan and outputs ---
-        let plan = &mut frame.plan;
         plan.phase = phase;
         let ground = p.ground_height;
         let zc = ground + self.z_c;
@@ -801,6 +801,8 @@ impl Stage for DcmPlanner {
 impl StagePlugin for DcmPlanner {
     const NAME: &'static str = "dcm_planner";
     const KIND: StageKind = StageKind::Planner;
+    /// Reads only the state; writes the plan (and reads it back: its contact count).
+    const CLAIMS: Claims = Claims::new(&[], &[Slot::Plan]);
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: DcmPlannerParams = params.parse()?;
         // A key the config does not write (a default, or a value from the

@@ -1,6 +1,6 @@
 use super::*;
 use std::path::{Path, PathBuf};
-use stride_core::control::OperatorCommand;
+use stride_core::control::{ControlFrame, OperatorCommand};
 use stride_core::wire::State;
 
 fn robot() -> Robot {
@@ -359,7 +359,7 @@ impl Harness {
             dynamics: &self.dynamics,
             operator,
         };
-        st.process(&ctx, &mut self.frame)
+        st.process(&ctx, &mut self.frame.access(DcmPlanner::CLAIMS))
     }
 }
 
@@ -603,7 +603,7 @@ fn bad_numbers_fall_back_and_count() {
         dynamics: &h.dynamics,
         operator: bad,
     };
-    pl.process(&ctx, &mut h.frame).unwrap();
+    pl.process(&ctx, &mut h.frame.access(DcmPlanner::CLAIMS)).unwrap();
     let plan = &h.frame.plan;
     assert!(plan.contacts.iter().all(|c| c.target.iter().all(|x| x.is_finite())));
     assert!(plan.step_duration.is_finite() && plan.step_duration > 0.0);

@@ -19,7 +19,7 @@
 
 use serde::Deserialize;
 use stride_core::config::ConfigError;
-use stride_core::control::{ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, TickContext};
+use stride_core::control::{Claims, FrameAccess, Params, Slot, Stage, StageError, StageKind, StagePlugin, TickContext};
 use stride_core::robot::Robot;
 use stride_core::wire::CommandMode;
 
@@ -89,6 +89,8 @@ pub struct JointPd {
 impl StagePlugin for JointPd {
     const NAME: &'static str = "joint_pd";
     const KIND: StageKind = StageKind::JointController;
+    /// Reads only the state and its own reference; writes the command.
+    const CLAIMS: Claims = Claims::new(&[], &[Slot::Command]);
 
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: JointPdParams = params.parse()?;
@@ -126,8 +128,8 @@ impl JointPd {
 }
 
 impl Stage for JointPd {
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
-        let cmd = &mut frame.command;
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
+        let cmd = frame.command.write()?;
         cmd.mode = CommandMode::Torque;
         let d = &ctx.dynamics.data;
         let n = self.center.len();

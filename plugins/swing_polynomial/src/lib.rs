@@ -64,7 +64,7 @@
 use serde::Deserialize;
 use stride_core::config::ConfigError;
 use stride_core::control::{
-    ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, SwingReference, TickContext,
+    Claims, FrameAccess, Params, Slot, Stage, StageError, StageKind, StagePlugin, SwingReference, TickContext,
 };
 use stride_core::nalgebra::{DVector, Vector3};
 use stride_core::qp::{QpBackend, QpError, QpInfo, QpProblem, QpSolver, make_solver};
@@ -375,21 +375,23 @@ fn finite3(v: &Vector3<f64>) -> bool {
 }
 
 impl Stage for SwingPolynomial {
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
+        let plan = frame.plan.read()?;
+        let swing = frame.swing.write()?;
         let nc = self.contacts.len();
-        if frame.plan.contacts.len() != nc || frame.swing.len() != nc || ctx.dynamics.contact_points.len() != nc {
+        if plan.contacts.len() != nc || swing.len() != nc || ctx.dynamics.contact_points.len() != nc {
             return Err(StageError::new("swing_polynomial: contact count differs from the robot it was created for"));
         }
         let now = ctx.time;
         let dt = if ctx.dt.is_finite() && ctx.dt > 0.0 { ctx.dt } else { 0.0 };
         for k in 0..nc {
-            let cp = frame.plan.contacts[k];
+            let cp = plan.contacts[k];
             let measured = ctx.dynamics.contact_points[k].position;
             let st = &mut self.contacts[k];
             if cp.stance {
                 st.swinging = false;
                 st.poly = None;
-                frame.swing[k] = SwingReference {
+                swing[k] = SwingReference {
                     active: false,
                     position: measured,
                     velocity: Vector3::zeros(),
@@ -442,7 +444,7 @@ impl Stage for SwingPolynomial {
                     Err(_) => self.qp_failures += 1,
                 }
             }
-            frame.swing[k] = match st.poly {
+            swing[k] = match st.poly {
                 Some(poly) if now + dt <= poly.end_time() => {
                     let (p, v, a) = poly.at(now + dt);
                     SwingReference { active: true, position: p, velocity: v, acceleration: a }
@@ -484,6 +486,8 @@ impl Stage for SwingPolynomial {
 impl StagePlugin for SwingPolynomial {
     const NAME: &'static str = "swing_polynomial";
     const KIND: StageKind = StageKind::Swing;
+    /// Reads the plan's contacts (stance, target, swing timing); writes the swing references.
+    const CLAIMS: Claims = Claims::new(&[Slot::Plan], &[Slot::Swing]);
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: SwingParams = params.parse()?;
         SwingPolynomial::from_params(p, robot).map_err(|m| params.error(params.key, m))

@@ -1,6 +1,6 @@
 use super::*;
 use std::path::{Path, PathBuf};
-use stride_core::control::{ContactPlan, OperatorCommand, RobotDynamics};
+use stride_core::control::{ContactPlan, ControlFrame, OperatorCommand, RobotDynamics};
 use stride_core::wire::State;
 
 fn robot() -> Robot {
@@ -121,7 +121,7 @@ impl Harness {
             dynamics: &self.dynamics,
             operator: OperatorCommand::default(),
         };
-        st.process(&ctx, &mut self.frame)
+        st.process(&ctx, &mut self.frame.access(SwingPolynomial::CLAIMS))
     }
 }
 

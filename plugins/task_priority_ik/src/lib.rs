@@ -36,7 +36,7 @@ use serde::Deserialize;
 use stride_core::algorithms::integrate;
 use stride_core::config::ConfigError;
 use stride_core::control::{
-    ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, Task, TaskOutput, TickContext,
+    Claims, FrameAccess, Params, Slot, Stage, StageError, StageKind, StagePlugin, Task, TaskOutput, TickContext,
 };
 use stride_core::robot::Robot;
 use wbc_tasks::linalg::{all_finite, gemm_into, sym_pinv};
@@ -72,7 +72,7 @@ pub fn default_stack(robot: &Robot) -> Vec<toml::Table> {
 }
 
 /// One task of the stack and its preallocated scratch.
-struct Slot {
+struct TaskSlot {
     task: Box<dyn Task>,
     out: TaskOutput,
     /// `J|pre` (dim × nv) and its transpose.
@@ -91,7 +91,7 @@ struct Slot {
 
 /// The task-priority IK stage.
 pub struct TaskPriorityIk {
-    slots: Vec<Slot>,
+    slots: Vec<TaskSlot>,
     damping: f64,
     threshold: f64,
     n: DMatrix<f64>,
@@ -110,7 +110,7 @@ impl TaskPriorityIk {
             .into_iter()
             .map(|task| {
                 let d = task.dim();
-                Slot {
+                TaskSlot {
                     task,
                     out: TaskOutput::new(d, nv),
                     jpre: DMatrix::zeros(d, nv),
@@ -162,13 +162,13 @@ impl TaskPriorityIk {
     }
 
     /// Runs the recursion; `Ok(false)` if the result is not finite.
-    fn solve(&mut self, ctx: &TickContext, frame: &ControlFrame) -> Result<bool, StageError> {
+    fn solve(&mut self, ctx: &TickContext, frame: &FrameAccess) -> Result<bool, StageError> {
         self.n.fill_with_identity();
         self.dq.fill(0.0);
         self.qd.fill(0.0);
         self.qdd.fill(0.0);
         for s in &mut self.slots {
-            if !s.task.active(ctx, frame) {
+            if !s.task.active(ctx, frame)? {
                 continue;
             }
             s.task.update(ctx, frame, &mut s.out)?;
@@ -213,6 +213,10 @@ impl TaskPriorityIk {
 impl StagePlugin for TaskPriorityIk {
     const NAME: &'static str = "task_priority_ik";
     const KIND: StageKind = StageKind::KinematicWbc;
+    /// Writes the joint reference. Reads what its default stack (the seed's:
+    /// contacts, base orientation, CoM, swing feet) reads, the plan and the
+    /// swing references; a configured stack adds what its tasks read.
+    const CLAIMS: Claims = Claims::new(&[Slot::Plan, Slot::Swing], &[Slot::Joints]);
 
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: IkParams = params.parse()?;
@@ -243,9 +247,9 @@ impl StagePlugin for TaskPriorityIk {
 }
 
 impl Stage for TaskPriorityIk {
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
         let ok = self.solve(ctx, frame)?;
-        let j = &mut frame.joints;
+        let j = frame.joints.write()?;
         if ok {
             integrate(&ctx.robot.model, ctx.q, &self.dq, &mut j.q);
             j.v.copy_from(&self.qd);

@@ -14,6 +14,9 @@
 //! Kinds ([`TASK_KINDS`], built by [`create_task`]):
 //! - `contact`: 3 position rows per selected stance contact.
 //! - `frame_position`: a swing foot tracking `frame.swing[k]`, or any frame to a fixed target.
+//!
+//! Each kind's `READS` says which slots of the frame it reads: `plan` for
+//! all but `joint_posture` (nothing), and `swing` too for `frame_position`.
 //! - `body_orientation`: base orientation, `log(R_d Rᵀ)`, angular rows.
 //! - `com`: CoM position rows from `jacobian_com`.
 //! - `joint_posture`: selected joints to `standing_q` or given targets.

@@ -6,7 +6,7 @@ use stride_core::algorithms::{
     ReferenceFrame, frame_classical_acceleration, frame_jacobian, point_classical_acceleration,
 };
 use stride_core::config::ConfigError;
-use stride_core::control::{ControlFrame, Params, StageError, Task, TaskOutput, TaskPlugin, TickContext};
+use stride_core::control::{FrameAccess, Params, Slot, Slots, StageError, Task, TaskOutput, TaskPlugin, TickContext};
 use stride_core::model::JointKind;
 use stride_core::robot::Robot;
 use stride_core::spatial::log3;
@@ -91,6 +91,8 @@ pub struct ContactTask {
 
 impl TaskPlugin for ContactTask {
     const NAME: &'static str = "contact";
+    /// The plan's stance flags and contact targets.
+    const READS: Slots = Slots::of(&[Slot::Plan]);
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: ContactParams = params.parse()?;
         check_gains(params, p.kp, p.kd)?;
@@ -111,14 +113,16 @@ impl Task for ContactTask {
     fn dim(&self) -> usize {
         3 * self.contacts.len()
     }
-    fn active(&self, _ctx: &TickContext, frame: &ControlFrame) -> bool {
-        self.contacts.iter().any(|&k| frame.plan.contacts.get(k).is_some_and(|c| c.stance))
+    fn active(&self, _ctx: &TickContext, frame: &FrameAccess) -> Result<bool, StageError> {
+        let plan = frame.plan.read()?;
+        Ok(self.contacts.iter().any(|&k| plan.contacts.get(k).is_some_and(|c| c.stance)))
     }
-    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+    fn update(&mut self, ctx: &TickContext, frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError> {
         let dy = ctx.dynamics;
+        let plan = frame.plan.read()?;
         for (s, &k) in self.contacts.iter().enumerate() {
             let r0 = 3 * s;
-            let stance = frame.plan.contacts.get(k).is_some_and(|c| c.stance);
+            let stance = plan.contacts.get(k).is_some_and(|c| c.stance);
             for r in 0..3 {
                 out.velocity[r0 + r] = 0.0;
                 out.acceleration[r0 + r] = 0.0;
@@ -130,7 +134,7 @@ impl Task for ContactTask {
                 out.drift.fixed_rows_mut::<3>(r0).copy_from(&dy.contact_drifts[k].linear);
                 let e = match self.hold {
                     Hold::Current => Vector3::zeros(),
-                    Hold::Plan => frame.plan.contacts[k].target - dy.contact_points[k].position,
+                    Hold::Plan => plan.contacts[k].target - dy.contact_points[k].position,
                 };
                 out.error.fixed_rows_mut::<3>(r0).copy_from(&e);
             } else {
@@ -183,6 +187,9 @@ pub struct FramePositionTask {
 
 impl TaskPlugin for FramePositionTask {
     const NAME: &'static str = "frame_position";
+    /// A swing foot's reference and its contact's stance flag (a fixed
+    /// frame target reads nothing, but the kind declares what it may read).
+    const READS: Slots = Slots::of(&[Slot::Plan, Slot::Swing]);
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: FramePositionParams = params.parse()?;
         check_gains(params, p.kp, p.kd)?;
@@ -213,20 +220,25 @@ impl Task for FramePositionTask {
     fn dim(&self) -> usize {
         3
     }
-    fn active(&self, _ctx: &TickContext, frame: &ControlFrame) -> bool {
-        match self.source {
+    fn active(&self, _ctx: &TickContext, frame: &FrameAccess) -> Result<bool, StageError> {
+        Ok(match self.source {
             FrameSource::Swing(k) => {
-                frame.swing.get(k).is_some_and(|s| s.active) && frame.plan.contacts.get(k).is_some_and(|c| !c.stance)
+                frame.swing.read()?.get(k).is_some_and(|s| s.active)
+                    && frame.plan.read()?.contacts.get(k).is_some_and(|c| !c.stance)
             }
             FrameSource::Frame { .. } => true,
-        }
+        })
     }
-    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+    fn update(&mut self, ctx: &TickContext, frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError> {
         let dy = ctx.dynamics;
         match &mut self.source {
             FrameSource::Swing(k) => {
                 let k = *k;
-                let s = frame.swing.get(k).ok_or_else(|| StageError::new("frame_position: swing reference missing"))?;
+                let s = frame
+                    .swing
+                    .read()?
+                    .get(k)
+                    .ok_or_else(|| StageError::new("frame_position: swing reference missing"))?;
                 out.jacobian.copy_from(&dy.contact_jacobians[k].fixed_rows::<3>(0));
                 out.drift.copy_from(&dy.contact_drifts[k].linear);
                 out.error.copy_from(&(s.position - dy.contact_points[k].position));
@@ -279,6 +291,8 @@ pub struct BodyOrientationTask {
 
 impl TaskPlugin for BodyOrientationTask {
     const NAME: &'static str = "body_orientation";
+    /// The plan's base rotation and angular velocity.
+    const READS: Slots = Slots::of(&[Slot::Plan]);
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: GainParams = params.parse()?;
         check_gains(params, p.kp, p.kd)?;
@@ -290,7 +304,8 @@ impl Task for BodyOrientationTask {
     fn dim(&self) -> usize {
         3
     }
-    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+    fn update(&mut self, ctx: &TickContext, frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError> {
+        let plan = frame.plan.read()?;
         let dy = ctx.dynamics;
         let model = &ctx.robot.model;
         out.jacobian.copy_from(&dy.base_jacobian.fixed_rows::<3>(3));
@@ -299,8 +314,8 @@ impl Task for BodyOrientationTask {
         );
         let fr = &model.frames[self.base_frame];
         let r = dy.data.o_m_i[fr.parent_joint].rotation * fr.placement.rotation;
-        out.error.copy_from(&log3(&(frame.plan.base_rotation * r.transpose())));
-        out.velocity.copy_from(&frame.plan.base_angular_velocity);
+        out.error.copy_from(&log3(&(plan.base_rotation * r.transpose())));
+        out.velocity.copy_from(&plan.base_angular_velocity);
         out.acceleration.fill(0.0);
         add_feedback(out, ctx.v, self.kp, self.kd);
         Ok(())
@@ -321,6 +336,8 @@ pub struct ComTask {
 
 impl TaskPlugin for ComTask {
     const NAME: &'static str = "com";
+    /// The plan's CoM position, velocity and acceleration.
+    const READS: Slots = Slots::of(&[Slot::Plan]);
     fn create(params: &Params, _robot: &Robot) -> Result<Self, ConfigError> {
         let p: GainParams = params.parse()?;
         check_gains(params, p.kp, p.kd)?;
@@ -351,13 +368,14 @@ impl Task for ComTask {
     fn dim(&self) -> usize {
         3
     }
-    fn update(&mut self, ctx: &TickContext, frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+    fn update(&mut self, ctx: &TickContext, frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError> {
+        let plan = frame.plan.read()?;
         let d = &ctx.dynamics.data;
         out.jacobian.copy_from(&d.jacobian_com);
         out.drift.copy_from(&com_drift(ctx.robot, d));
-        out.error.copy_from(&(frame.plan.com - d.com));
-        out.velocity.copy_from(&frame.plan.com_velocity);
-        out.acceleration.copy_from(&frame.plan.com_acceleration);
+        out.error.copy_from(&(plan.com - d.com));
+        out.velocity.copy_from(&plan.com_velocity);
+        out.acceleration.copy_from(&plan.com_acceleration);
         add_feedback(out, ctx.v, self.kp, self.kd);
         Ok(())
     }
@@ -394,6 +412,8 @@ pub struct JointPostureTask {
 
 impl TaskPlugin for JointPostureTask {
     const NAME: &'static str = "joint_posture";
+    /// Nothing: its targets are its own.
+    const READS: Slots = Slots::NONE;
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: PostureParams = params.parse()?;
         check_gains(params, p.kp, p.kd)?;
@@ -433,7 +453,7 @@ impl Task for JointPostureTask {
     fn dim(&self) -> usize {
         self.rows.len()
     }
-    fn update(&mut self, ctx: &TickContext, _frame: &ControlFrame, out: &mut TaskOutput) -> Result<(), StageError> {
+    fn update(&mut self, ctx: &TickContext, _frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError> {
         out.jacobian.fill(0.0);
         out.drift.fill(0.0);
         out.velocity.fill(0.0);
@@ -452,6 +472,7 @@ mod tests {
     use super::*;
     use crate::testing::{Fixture, with_params};
     use stride_core::algorithms::integrate;
+    use stride_core::control::Claims;
 
     /// Every task's drift matches `(J(q + v dt) − J(q)) v / dt`, and its
     /// Jacobian the finite difference of its error.
@@ -459,7 +480,8 @@ mod tests {
     fn drifts_match_finite_differences() {
         let mut fx = Fixture::point_foot();
         fx.randomize(11, 0.1, 1.0);
-        let frame = fx.frame();
+        let mut frame = fx.frame();
+        let frame = frame.access(Claims::new(&[Slot::Plan, Slot::Swing], &[]));
         let kinds = [
             "kind = 'contact'",
             "kind = 'body_orientation'",

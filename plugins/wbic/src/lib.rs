@@ -35,7 +35,7 @@ use nalgebra::{DVector, Vector3};
 use serde::Deserialize;
 use stride_core::algorithms::difference;
 use stride_core::config::ConfigError;
-use stride_core::control::{ControlFrame, Params, Stage, StageError, StageKind, StagePlugin, TickContext};
+use stride_core::control::{Claims, FrameAccess, Params, Slot, Stage, StageError, StageKind, StagePlugin, TickContext};
 use stride_core::model::JointKind;
 use stride_core::qp::{QpBackend, QpError, QpProblem, QpSolver, make_solver};
 use stride_core::robot::Robot;
@@ -186,6 +186,8 @@ pub struct Wbic {
 impl StagePlugin for Wbic {
     const NAME: &'static str = "wbic";
     const KIND: StageKind = StageKind::DynamicWbc;
+    /// Reads the plan (stance), the joint reference and the contact forces; writes the command.
+    const CLAIMS: Claims = Claims::new(&[Slot::Plan, Slot::Joints, Slot::Forces], &[Slot::Command]);
 
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: WbicParams = params.parse()?;
@@ -461,11 +463,12 @@ impl Wbic {
 }
 
 impl Stage for Wbic {
-    fn process(&mut self, ctx: &TickContext, frame: &mut ControlFrame) -> Result<(), StageError> {
+    fn process(&mut self, ctx: &TickContext, frame: &mut FrameAccess) -> Result<(), StageError> {
         let model = &ctx.robot.model;
         let nc = self.stance.len();
+        let (plan, forces) = (frame.plan.read()?, frame.forces.read()?);
         // q̈_cmd = q̈ᵈ + k_d (q̇ᵈ − q̇) + k_p (qᵈ ⊖ q); an invalid reference holds (q_d = q, v_d = a_d = 0).
-        let j = &frame.joints;
+        let j = frame.joints.read()?;
         if j.valid {
             difference(model, ctx.q, &j.q, &mut self.dqe);
             for i in 0..self.qdd_cmd.len() {
@@ -477,8 +480,8 @@ impl Stage for Wbic {
             }
         }
         for k in 0..nc {
-            self.stance[k] = frame.plan.contacts.get(k).is_some_and(|c| c.stance);
-            let fk = frame.forces.get(k).filter(|f| f.active && self.stance[k]).map_or(Vector3::zeros(), |f| f.force);
+            self.stance[k] = plan.contacts.get(k).is_some_and(|c| c.stance);
+            let fk = forces.get(k).filter(|f| f.active && self.stance[k]).map_or(Vector3::zeros(), |f| f.force);
             self.f_qp[k] = if fk.iter().all(|x| x.is_finite()) { fk } else { Vector3::zeros() };
         }
         self.fill_qp(ctx);
@@ -507,7 +510,7 @@ impl Stage for Wbic {
             }
             self.inverse_dynamics(ctx);
         }
-        let cmd = &mut frame.command;
+        let cmd = frame.command.write()?;
         if !all_finite(self.tau_full.as_slice()) || !all_finite(ctx.q.as_slice()) {
             self.fallbacks += 1;
             cmd.mode = CommandMode::Damping;
@@ -521,7 +524,6 @@ impl Stage for Wbic {
             return Ok(());
         }
         cmd.mode = CommandMode::Torque;
-        let jq = &frame.joints;
         for (i, &(iq, iv, limit, _)) in self.act.iter().enumerate() {
             let t = self.tau_full[iv];
             let tc = t.clamp(-limit, limit);
@@ -529,8 +531,8 @@ impl Stage for Wbic {
                 self.torque_clamps += 1;
             }
             cmd.tau_ff[i] = tc;
-            cmd.q_des[i] = if jq.valid { jq.q[iq] } else { ctx.q[iq] };
-            cmd.qd_des[i] = if jq.valid { jq.v[iv] } else { 0.0 };
+            cmd.q_des[i] = if j.valid { j.q[iq] } else { ctx.q[iq] };
+            cmd.qd_des[i] = if j.valid { j.v[iv] } else { 0.0 };
             cmd.kp[i] = self.joint_kp;
             cmd.kd[i] = self.joint_kd;
         }

@@ -1,5 +1,6 @@
 use super::*;
 use centroidal_balance::CentroidalBalance;
+use stride_core::control::ControlFrame;
 use stride_core::qp::testing::SplitMix64;
 use task_priority_ik::TaskPriorityIk;
 use wbc_tasks::cone::in_pyramid;
@@ -56,7 +57,7 @@ fn torques_reproduce_commanded_accelerations() {
     for trial in 0..100 {
         fx.randomize(trial, 0.1, 0.3);
         let mut frame = random_frame(&fx, &mut rng, trial % 3 == 0, 0.3);
-        w.process(&fx.ctx(), &mut frame).unwrap();
+        w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
         assert_eq!(frame.command.mode, CommandMode::Torque);
         if w.generalized_torque().rows(6, 6).iter().zip(&fx.robot.joints).any(|(t, j)| t.abs() > j.torque_limit) {
             continue;
@@ -80,7 +81,7 @@ fn friction_respected() {
         for trial in 0..100 {
             fx.randomize(trial, 0.1, 0.3);
             let mut frame = random_frame(&fx, &mut rng, trial % 2 == 0, 1.0);
-            w.process(&fx.ctx(), &mut frame).unwrap();
+            w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
             for k in 0..2 {
                 let f = w.forces()[k];
                 if w.stance()[k] {
@@ -103,7 +104,7 @@ fn clamping_works() {
     fx.randomize(1, 0.05, 0.1);
     let mut frame = random_frame(&fx, &mut rng, false, 1.0);
     frame.joints.a *= 500.0;
-    w.process(&fx.ctx(), &mut frame).unwrap();
+    w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
     let mut clamped = 0;
     for (i, j) in fx.robot.joints.iter().enumerate() {
         assert!(frame.command.tau_ff[i].abs() <= j.torque_limit);
@@ -126,14 +127,14 @@ fn infeasible_or_bad_targets_fall_back_without_nan() {
     // NaN acceleration reference.
     let mut frame = random_frame(&fx, &mut rng, false, 1.0);
     frame.joints.a[3] = f64::NAN;
-    w.process(&fx.ctx(), &mut frame).unwrap();
+    w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
     assert!(frame.command.tau_ff.iter().all(|t| t.is_finite()));
     assert!(w.counters()[0].1 >= 1.0);
     // Non-finite balance forces are ignored; absurd forces outside the cone are relaxed.
     let mut frame = random_frame(&fx, &mut rng, false, 1.0);
     frame.forces[0].force = Vector3::new(f64::INFINITY, 0.0, 1.0);
     frame.forces[1].force = Vector3::new(1e6, -1e6, -1e5);
-    w.process(&fx.ctx(), &mut frame).unwrap();
+    w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
     assert!(frame.command.tau_ff.iter().all(|t| t.is_finite()));
     for k in 0..2 {
         assert!(in_pyramid(0.6, 6, &w.forces()[k], 1e-6));
@@ -141,7 +142,7 @@ fn infeasible_or_bad_targets_fall_back_without_nan() {
     // Invalid joint reference: hold.
     let mut frame = random_frame(&fx, &mut rng, true, 1.0);
     frame.joints.valid = false;
-    w.process(&fx.ctx(), &mut frame).unwrap();
+    w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
     assert!(frame.command.tau_ff.iter().all(|t| t.is_finite()));
     // min > max normal force is rejected at creation.
     assert!(
@@ -159,9 +160,9 @@ fn pipeline_standing_point_foot() {
     let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
     let mut w = make("", &fx);
     let mut frame = fx.frame();
-    bal.process(&fx.ctx(), &mut frame).unwrap();
-    ik.process(&fx.ctx(), &mut frame).unwrap();
-    w.process(&fx.ctx(), &mut frame).unwrap();
+    bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
+    ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+    w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
     check_dynamics(&fx, &w, &frame, 1e-6);
     // Not exactly 0: the balance QP's α‖ρ‖² leaves a small wrench error, which
     // WBIC absorbs in δ_q̈ (cheap at accel_weight = 0.1).
@@ -180,9 +181,9 @@ fn runs_on_the_wheel_legged_humanoid() {
     let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
     let mut w = make("cone_frame = 'contact'", &fx);
     let mut frame = fx.frame();
-    bal.process(&fx.ctx(), &mut frame).unwrap();
-    ik.process(&fx.ctx(), &mut frame).unwrap();
-    w.process(&fx.ctx(), &mut frame).unwrap();
+    bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
+    ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+    w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
     assert!(frame.command.tau_ff.iter().all(|t| t.is_finite()));
     assert_eq!(w.counters()[0], ("qp_failures", 0.0));
 }
@@ -200,7 +201,7 @@ fn timing_point_foot() {
             let mut t = Vec::new();
             for _ in 0..2000 {
                 let s = std::time::Instant::now();
-                w.process(&fx.ctx(), &mut frame).unwrap();
+                w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
                 t.push(s.elapsed().as_secs_f64() * 1e6);
             }
             println!(
@@ -226,8 +227,8 @@ fn full_relaxation_keeps_contacts_consistent() {
         fx.randomize(trial, 0.1, 0.3);
         let mut frame = random_frame(&fx, &mut rng, trial % 2 == 0, 0.3);
         let mut frame_b = frame.clone();
-        w.process(&fx.ctx(), &mut frame).unwrap();
-        wb.process(&fx.ctx(), &mut frame_b).unwrap();
+        w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
+        wb.process(&fx.ctx(), &mut frame_b.access(Wbic::CLAIMS)).unwrap();
         if w.generalized_torque().rows(6, 6).iter().zip(&fx.robot.joints).any(|(t, j)| t.abs() > j.torque_limit) {
             continue;
         }
@@ -273,10 +274,10 @@ fn moment_weight_keeps_the_balance_moment_about_the_com() {
         let frame0 = random_frame(&fx, &mut rng, true, 0.5);
         let want = yaw_moment(&fx, &frame0.forces.iter().map(|f| f.force).collect::<Vec<_>>(), &[true, false]);
         let mut frame = frame0.clone();
-        free.process(&fx.ctx(), &mut frame).unwrap();
+        free.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
         worst_free = worst_free.max((yaw_moment(&fx, free.forces(), free.stance()) - want).abs());
         let mut frame = frame0.clone();
-        held.process(&fx.ctx(), &mut frame).unwrap();
+        held.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
         worst_held = worst_held.max((yaw_moment(&fx, held.forces(), held.stance()) - want).abs());
         check_dynamics(&fx, &held, &frame, 1e-5);
     }

@@ -48,18 +48,18 @@ fn pipeline_process_does_not_allocate() {
         frame.swing[1].active = single;
         frame.swing[1].position = fx.dynamics.contact_points[1].position + Vector3::new(0.0, 0.0, 0.05);
         // warm-up tick, then count
-        bal.process(&ctx, &mut frame).unwrap();
-        ik.process(&ctx, &mut frame).unwrap();
-        w.process(&ctx, &mut frame).unwrap();
+        bal.process(&ctx, &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
+        ik.process(&ctx, &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+        w.process(&ctx, &mut frame.access(Wbic::CLAIMS)).unwrap();
         let count = || ALLOCS.with(|c| c.get());
         let mut per = [0usize; 3];
         for _ in 0..10 {
             let t0 = count();
-            bal.process(&ctx, &mut frame).unwrap();
+            bal.process(&ctx, &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
             let t1 = count();
-            ik.process(&ctx, &mut frame).unwrap();
+            ik.process(&ctx, &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
             let t2 = count();
-            w.process(&ctx, &mut frame).unwrap();
+            w.process(&ctx, &mut frame.access(Wbic::CLAIMS)).unwrap();
             let t3 = count();
             per[0] += t1 - t0;
             per[1] += t2 - t1;
