@@ -75,9 +75,10 @@ impl Task for ForceTask {
         0
     }
     fn update(&mut self, _: &TickContext, frame: &FrameAccess, _: &mut TaskOutput) -> Result<(), StageError> {
-        match frame.forces.read()?.iter().all(|f| f.force.z == 42.0) {
-            true => Ok(()),
-            false => Err(StageError::new("not the pusher's forces")),
+        if frame.forces.read()?.iter().all(|f| f.force.z == 42.0) {
+            Ok(())
+        } else {
+            Err(StageError::new("not the pusher's forces"))
         }
     }
 }

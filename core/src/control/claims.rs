@@ -362,6 +362,8 @@ mod tests {
         command.tau_ff[0] = joints.v[6];
         // A writer reads its own slot.
         assert!(view.command.read().is_ok());
-        assert_eq!(frame.access(JOINT_PD).plan.read().unwrap_err().0.split(' ').nth(1), Some("`plan`"));
+        // A stage that claims nothing of a slot neither reads nor writes it.
+        let mut view = frame.access(JOINT_PD);
+        assert!(view.plan.read().is_err() && view.joints.write().is_err());
     }
 }

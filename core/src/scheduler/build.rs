@@ -122,8 +122,8 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
         }
         unique_name(&mut stage_names, &stage_name, &key, "stage")
             .map_err(|msg| here(if stage.name.is_some() { "name" } else { "stage" }, msg))?;
-        flow.add(i, entry.claims).map_err(|e| here("plugin", claim_error(format!("plug-in '{}'", stage.plugin), e)))?;
-        let mut task_reads = Slots::NONE;
+        // What each task of the stack reads, checked once the stack is built.
+        let mut task_reads: Vec<(usize, &str, Slots)> = Vec::with_capacity(stage.tasks.len());
         // Panics in a task's `dim` land here and fault the stage that holds the task.
         let task_faults = TaskFaults::default();
         let mut tasks = Vec::with_capacity(stage.tasks.len());
@@ -141,11 +141,7 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
                 ),
                 other => plugin_err(other),
             })?;
-            flow.check_reads(task_entry.reads, entry.claims.writes).map_err(|e| {
-                ConfigError::at_key(file, format!("{task_key}.kind"), claim_error(format!("task kind '{kind}'"), e))
-                    .located_in(text, span.clone())
-            })?;
-            task_reads = task_reads.union(task_entry.reads);
+            task_reads.push((j, kind, task_entry.reads));
             let mut table = task.clone();
             table.remove("kind");
             // `name` labels the task in faults and messages; it is not a task parameter.
@@ -171,6 +167,18 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
             tasks
                 .push(Box::new(GuardedTask::new(label, created, task_faults.clone())) as Box<dyn crate::control::Task>);
         }
+        // The data flow, once the stack is built (so its own mistakes come first): what the
+        // tasks read (a task may read what its stage writes), then the stage's own claims.
+        let mut reads = Slots::NONE;
+        for &(j, kind, task) in &task_reads {
+            flow.check_reads(task, entry.claims.writes).map_err(|e| {
+                let msg = claim_error(format!("task kind '{kind}'"), e);
+                ConfigError::at_key(file, format!("{key}.tasks[{j}].kind"), msg)
+                    .located_in(text, task_span(text, span.clone(), j))
+            })?;
+            reads = reads.union(task);
+        }
+        flow.add(i, entry.claims).map_err(|e| here("plugin", claim_error(format!("plug-in '{}'", stage.plugin), e)))?;
         let params_key = format!("{key}.params");
         let params = Params::new(&stage.params, file, text, span.clone(), &params_key).with_tasks(tasks);
         let created = guarded_create(file, &params_key, || (entry.create)(&params, &robot))
@@ -186,7 +194,7 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
             plugin: stage.plugin.clone(),
             tasks: stack,
             kind: stage.stage,
-            claims: entry.claims.reading(task_reads),
+            claims: entry.claims.reading(reads),
             divider: divider as u64,
             stage: GuardedStage::new(label, created).with_task_faults(task_faults),
             timing: LatencyHistogram::new(),
