@@ -384,14 +384,14 @@ impl Stage for SwingPolynomial {
         }
         let now = ctx.time;
         let dt = if ctx.dt.is_finite() && ctx.dt > 0.0 { ctx.dt } else { 0.0 };
-        for k in 0..nc {
+        for (k, out) in swing.iter_mut().enumerate() {
             let cp = plan.contacts[k];
             let measured = ctx.dynamics.contact_points[k].position;
             let st = &mut self.contacts[k];
             if cp.stance {
                 st.swinging = false;
                 st.poly = None;
-                swing[k] = SwingReference {
+                *out = SwingReference {
                     active: false,
                     position: measured,
                     velocity: Vector3::zeros(),
@@ -444,7 +444,7 @@ impl Stage for SwingPolynomial {
                     Err(_) => self.qp_failures += 1,
                 }
             }
-            swing[k] = match st.poly {
+            *out = match st.poly {
                 Some(poly) if now + dt <= poly.end_time() => {
                     let (p, v, a) = poly.at(now + dt);
                     SwingReference { active: true, position: p, velocity: v, acceleration: a }
