@@ -1,10 +1,12 @@
 //! Building a [`Controller`] from a loaded config: the robot, the plug-ins
 //! (found by [`PluginLoader`]), each stage and its task stack, with every
-//! cross-check done here, before anything runs.
+//! cross-check done here, before anything runs: among them, that the
+//! stages' claims chain ([`DataFlow`]).
 
 use super::{Controller, StageSlot, timing::LatencyHistogram};
 use crate::config::{ConfigError, LoadedConfig};
-use crate::control::Params;
+use crate::control::claims::{ClaimError, DataFlow};
+use crate::control::{Params, Slots};
 use crate::plugin::{GuardedStage, GuardedTask, PluginError, PluginLoader, PluginRegistry, TaskFaults};
 use crate::robot::{Robot, RobotError};
 use std::path::{Path, PathBuf};
@@ -74,6 +76,17 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
     let mut stage_names: Vec<(String, String)> = Vec::with_capacity(cfg.stages.len());
     let mut task_names: Vec<(String, String)> = Vec::new();
     let starts: Vec<usize> = cfg.stages.iter().map(|s| s.span().start).collect();
+    let mut flow = DataFlow::new();
+    // Why a stage's (or its task's) claim is rejected, for the message.
+    let claim_error = |who: String, e: ClaimError| match e {
+        ClaimError::Unwritten { slot } => format!(
+            "{who} reads `{slot}`, but no earlier stage writes it: expected a stage writing `{slot}` above this one (stages run in config order)"
+        ),
+        ClaimError::SecondWriter { slot, writer } => format!(
+            "{who} writes `{slot}`, which `stages[{writer}]` (plug-in '{}') already writes: expected one writer per slot",
+            cfg.stages[writer].get_ref().plugin
+        ),
+    };
     for (i, spanned) in cfg.stages.iter().enumerate() {
         let span = stage_span(text, spanned.span(), starts.get(i + 1).copied());
         let stage = spanned.get_ref();
@@ -109,7 +122,9 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
         }
         unique_name(&mut stage_names, &stage_name, &key, "stage")
             .map_err(|msg| here(if stage.name.is_some() { "name" } else { "stage" }, msg))?;
-        // Panics in a task's `dim` or `active` land here and fault the stage that holds the task.
+        // What each task of the stack reads, checked once the stack is built.
+        let mut task_reads: Vec<(usize, &str, Slots)> = Vec::with_capacity(stage.tasks.len());
+        // Panics in a task's `dim` land here and fault the stage that holds the task.
         let task_faults = TaskFaults::default();
         let mut tasks = Vec::with_capacity(stage.tasks.len());
         let mut stack = Vec::with_capacity(stage.tasks.len());
@@ -126,6 +141,7 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
                 ),
                 other => plugin_err(other),
             })?;
+            task_reads.push((j, kind, task_entry.reads));
             let mut table = task.clone();
             table.remove("kind");
             // `name` labels the task in faults and messages; it is not a task parameter.
@@ -151,6 +167,18 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
             tasks
                 .push(Box::new(GuardedTask::new(label, created, task_faults.clone())) as Box<dyn crate::control::Task>);
         }
+        // The data flow, once the stack is built (so its own mistakes come first): what the
+        // tasks read (a task may read what its stage writes), then the stage's own claims.
+        let mut reads = Slots::NONE;
+        for &(j, kind, task) in &task_reads {
+            flow.check_reads(task, entry.claims.writes).map_err(|e| {
+                let msg = claim_error(format!("task kind '{kind}'"), e);
+                ConfigError::at_key(file, format!("{key}.tasks[{j}].kind"), msg)
+                    .located_in(text, task_span(text, span.clone(), j))
+            })?;
+            reads = reads.union(task);
+        }
+        flow.add(i, entry.claims).map_err(|e| here("plugin", claim_error(format!("plug-in '{}'", stage.plugin), e)))?;
         let params_key = format!("{key}.params");
         let params = Params::new(&stage.params, file, text, span.clone(), &params_key).with_tasks(tasks);
         let created = guarded_create(file, &params_key, || (entry.create)(&params, &robot))
@@ -166,6 +194,7 @@ pub fn build_controller_with(loaded: &LoadedConfig, registry: &dyn PluginRegistr
             plugin: stage.plugin.clone(),
             tasks: stack,
             kind: stage.stage,
+            claims: entry.claims.reading(reads),
             divider: divider as u64,
             stage: GuardedStage::new(label, created).with_task_faults(task_faults),
             timing: LatencyHistogram::new(),
