@@ -132,14 +132,14 @@ fn bridge_endpoint(t: &TransportConfig) -> Result<String, String> {
 
 /// The bridge of this run: over zenoh (the spawned MuJoCo bridge or an external one) or in process.
 enum Backend {
-    Zenoh(SpawnedBridge),
+    Zenoh(Box<SpawnedBridge>),
     InProcess(Box<InProcessBridge>),
 }
 
 impl Backend {
     fn bridge(&mut self) -> &mut dyn Bridge {
         match self {
-            Backend::Zenoh(b) => b,
+            Backend::Zenoh(b) => b.as_mut(),
             Backend::InProcess(b) => b.as_mut(),
         }
     }
@@ -273,7 +273,7 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
                 }
                 _ => None,
             };
-            Backend::Zenoh(SpawnedBridge::connect(link, process, &log)?)
+            Backend::Zenoh(Box::new(SpawnedBridge::connect(link, process, &log)?))
         }
         BridgeKind::MujocoInprocess => {
             let sim = Sim::load(&robot.dir, &SimConfig::from_run(cfg, &robot))

@@ -167,7 +167,7 @@ mod tests {
         assert_eq!((e.line, e.key.as_str()), (7, "bridge.mode"), "{e}");
         assert!(e.message.contains("lockstep only"), "{e}");
         // `stride run --realtime` is an override: the error names it.
-        std::fs::write(&path, &text.replace("mode = \"realtime\"\n", "")).unwrap();
+        std::fs::write(&path, text.replace("mode = \"realtime\"\n", "")).unwrap();
         let e = load_run_config(&path, &["bridge.mode=\"realtime\"".into()]).unwrap_err();
         assert!(e.message.ends_with("(from --set bridge.mode=\"realtime\")"), "{e}");
         assert!(load_run_config(&path, &[]).is_ok());
