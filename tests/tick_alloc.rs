@@ -118,6 +118,7 @@ fn the_run_loop_with_mujoco_in_process_allocates_nothing() {
     let n = ALLOCATIONS.load(Ordering::SeqCst);
     let outcome = outcome.unwrap();
     assert!(controller.faults.is_empty() && outcome.fell_at.is_none(), "faults: {:?}", controller.faults);
-    assert_eq!(controller.ticks, 3000);
+    // States at 0, 1 ms, …, 3 s.
+    assert_eq!(controller.ticks, 3001);
     assert_eq!(n, 0, "{n} allocations in 999 ticks of the run loop");
 }

@@ -97,27 +97,27 @@ fn cells_split_on_unescaped_bars_only() {
 }
 
 /// The schema documents every key the config structs accept: a config that
-/// sets every documented key (array-of-tables keys once) loads.
+/// sets every documented key (array-of-tables keys in at least one element) loads.
 #[test]
 fn every_documented_key_is_accepted() {
     let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_corpus/every_key.toml");
     let text = std::fs::read_to_string(&corpus).unwrap();
     stride_core::config::load_run_config(&corpus, &[]).unwrap_or_else(|e| panic!("{e}"));
-    let table: toml::Table = text.parse().unwrap();
+    let table = toml::Value::Table(text.parse().unwrap());
     for k in SCHEMA {
-        let mut cur = toml::Value::Table(table.clone());
-        for seg in k.key.split('.') {
-            let (name, array) = match seg.strip_suffix("[]") {
-                Some(n) => (n, true),
-                None => (seg, false),
-            };
-            cur = cur
-                .get(name)
-                .unwrap_or_else(|| panic!("tests/fuzz_corpus/every_key.toml does not set `{}`", k.key))
-                .clone();
-            if array {
-                cur = cur.get(0).unwrap_or_else(|| panic!("`{}`: an empty array", k.key)).clone();
-            }
+        let path: Vec<&str> = k.key.split('.').collect();
+        assert!(sets(&table, &path), "tests/fuzz_corpus/every_key.toml does not set `{}`", k.key);
+    }
+}
+
+/// Whether `value` has the dotted `path`; a segment `name[]` is an array of tables, any of whose
+/// elements may have the rest.
+fn sets(value: &toml::Value, path: &[&str]) -> bool {
+    let Some((seg, rest)) = path.split_first() else { return true };
+    match seg.strip_suffix("[]") {
+        Some(name) => {
+            value.get(name).and_then(|v| v.as_array()).is_some_and(|items| items.iter().any(|item| sets(item, rest)))
         }
+        None => value.get(*seg).is_some_and(|v| sets(v, rest)),
     }
 }

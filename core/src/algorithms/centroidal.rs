@@ -6,15 +6,12 @@ use crate::model::{Data, Model};
 use crate::spatial::{Force, SpatialInertia};
 use nalgebra::{DVector, Vector6};
 
-/// Fills `o_inertia` with each body's inertia about the world origin and
-/// `o_ycrb` with each joint's composite (subtree) inertia
-/// (`I^c_λ(i) += I^c_i`, Featherstone *RBDA* §6.2, in world coordinates).
+/// Fills `o_ycrb` with each joint's composite (subtree) inertia about the world
+/// origin (`I^c_λ(i) += I^c_i`, Featherstone *RBDA* §6.2, in world coordinates).
 /// Needs `o_m_i`.
 fn composite_inertias(model: &Model, data: &mut Data) {
     for i in 1..model.njoints() {
-        let body = SpatialInertia::from_body(&model.inertias[i], &data.o_m_i[i]);
-        data.o_inertia[i] = body;
-        data.o_ycrb[i] = body;
+        data.o_ycrb[i] = SpatialInertia::from_body(&model.inertias[i], &data.o_m_i[i]);
     }
     data.o_ycrb[0] = SpatialInertia::ZERO;
     for i in (1..model.njoints()).rev() {

@@ -28,7 +28,6 @@ fn rnea_pass(model: &Model, data: &mut Data, q: &DVector<f64>, terms: Terms, out
     let a_gravity = Motion::new(-model.gravity, nalgebra::Vector3::zeros());
     for i in 1..model.njoints() {
         let inertia = SpatialInertia::from_body(&model.inertias[i], &data.o_m_i[i]);
-        data.o_inertia[i] = inertia;
         data.of[i] = match terms {
             Terms::Gravity => inertia.act(&a_gravity),
             _ => {

@@ -25,8 +25,6 @@ pub struct Data {
     pub oa: Vec<Motion>,
     /// Net spatial force on each body, then (after the backward pass) on its subtree.
     pub of: Vec<Force>,
-    /// Spatial inertia of each body about the world origin.
-    pub o_inertia: Vec<SpatialInertia>,
     /// Composite (subtree) inertia of each joint about the world origin.
     pub o_ycrb: Vec<SpatialInertia>,
     /// Composite (subtree) inertia of each joint in its own frame, about its
@@ -75,7 +73,6 @@ impl Data {
             ov: vec![Motion::ZERO; nj],
             oa: vec![Motion::ZERO; nj],
             of: vec![Force::ZERO; nj],
-            o_inertia: vec![SpatialInertia::ZERO; nj],
             o_ycrb: vec![SpatialInertia::ZERO; nj],
             ycrb: vec![SpatialInertia::ZERO; nj],
             ycrb_columns: vec![Force::ZERO; nv],

@@ -147,6 +147,8 @@ pub struct CentroidalBalance {
     rho: DVector<f64>,
     /// Per contact: stance this tick, cone edges in world axes, resulting force.
     stance: Vec<bool>,
+    /// The plan's stance flags, copied each tick into this buffer sized at creation.
+    planned_stance: Vec<bool>,
     dirs: Vec<Vector3<f64>>,
     forces: Vec<Vector3<f64>>,
     qp_failures: u64,
@@ -233,6 +235,7 @@ impl StagePlugin for CentroidalBalance {
             b: DVector::zeros(6),
             rho: DVector::zeros(n),
             stance: vec![false; nc],
+            planned_stance: vec![false; nc],
             dirs: vec![Vector3::zeros(); n],
             forces: vec![Vector3::zeros(); nc],
             qp_failures: 0,
@@ -407,20 +410,13 @@ impl Stage for CentroidalBalance {
         }
         let b = self.wrench_target_for(ctx, plan, &e);
         let nc = self.stance.len();
-        // Stance flags copied without allocating (the plan is sized for the robot).
-        let mut mask = [false; 16];
-        let use_mask = nc <= mask.len();
-        if use_mask {
-            for (k, m) in mask.iter_mut().enumerate().take(nc) {
-                *m = plan.contacts.get(k).is_some_and(|c| c.stance);
-            }
-            let _ = self.distribute(ctx, &mask[..nc], &b);
-        } else {
-            let stance = std::mem::take(&mut self.stance);
-            let flags: Vec<bool> = plan.contacts.iter().map(|c| c.stance).collect();
-            self.stance = stance;
-            let _ = self.distribute(ctx, &flags, &b);
+        // Taken out of `self` for the call (moving a Vec allocates nothing) and put back.
+        let mut planned = std::mem::take(&mut self.planned_stance);
+        for (k, on) in planned.iter_mut().enumerate() {
+            *on = plan.contacts.get(k).is_some_and(|c| c.stance);
         }
+        let _ = self.distribute(ctx, &planned, &b);
+        self.planned_stance = planned;
         for (k, out) in frame.forces.write()?.iter_mut().enumerate().take(nc) {
             out.active = self.stance[k];
             out.force = self.forces[k];
