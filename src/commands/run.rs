@@ -336,17 +336,17 @@ fn run_loop(loaded: &LoadedConfig, controller: &mut Controller, dir: &Path, opts
         observer.events.iter().map(|e| format!("{}\n", serde_json::to_string(e).expect("json"))).collect();
     std::fs::write(dir.join("events.jsonl"), events).map_err(|e| format!("cannot write events.jsonl: {e}"))?;
     let d = backend.bridge().description().clone();
-    let link = match &backend {
+    // The link's counters over zenoh; in process, where a read's time goes.
+    let (link, in_process) = match &backend {
         Backend::Zenoh(b) => {
             let l = b.link().stats();
-            json!({ "states_received": l.states_received, "states_rejected": l.states_rejected,
-                    "states_skipped": l.states_skipped, "commands_sent": l.commands_sent })
+            let link = json!({ "states_received": l.states_received, "states_rejected": l.states_rejected,
+                               "states_skipped": l.states_skipped, "commands_sent": l.commands_sent });
+            (link, serde_json::Value::Null)
         }
-        Backend::InProcess(_) => serde_json::Value::Null,
-    };
-    let in_process = match &backend {
-        Backend::InProcess(b) => json!({ "step": b.step_timing().summary(), "state": b.state_timing().summary() }),
-        Backend::Zenoh(_) => serde_json::Value::Null,
+        Backend::InProcess(b) => {
+            (serde_json::Value::Null, json!({ "step": b.step_timing().summary(), "state": b.state_timing().summary() }))
+        }
     };
     drop(backend);
     let extra = json!({

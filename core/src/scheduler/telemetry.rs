@@ -4,7 +4,7 @@
 //! When the consumer falls behind, samples are dropped and counted.
 
 use crate::control::Phase;
-use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 
 /// One tick's telemetry.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -87,28 +87,25 @@ impl TelemetryQueue {
     /// is full: for lockstep runs, where nothing waits on the wall clock and every tick is to
     /// be logged. Counts a drop only when the consumer is gone.
     pub fn push_waiting(&mut self, fill: impl FnOnce(&mut TelemetrySample)) {
-        match self.free.recv() {
-            Ok(mut sample) => {
-                fill(&mut sample);
-                if self.filled.send(sample).is_err() {
-                    self.dropped += 1;
-                }
-            }
-            Err(_) => self.dropped += 1,
-        }
+        self.push_with(true, fill);
     }
 
     /// Fills a free sample with `fill` and queues it; never blocks (real time: a sample the
     /// consumer has no room for is dropped and counted).
     pub fn push(&mut self, fill: impl FnOnce(&mut TelemetrySample)) {
-        match self.free.try_recv() {
-            Ok(mut sample) => {
-                fill(&mut sample);
-                if self.filled.try_send(sample).is_err() {
-                    self.dropped += 1;
-                }
-            }
-            Err(TryRecvError::Empty) | Err(TryRecvError::Disconnected) => self.dropped += 1,
+        self.push_with(false, fill);
+    }
+
+    fn push_with(&mut self, wait: bool, fill: impl FnOnce(&mut TelemetrySample)) {
+        let free = if wait { self.free.recv().ok() } else { self.free.try_recv().ok() };
+        let Some(mut sample) = free else {
+            self.dropped += 1;
+            return;
+        };
+        fill(&mut sample);
+        let queued = if wait { self.filled.send(sample).is_ok() } else { self.filled.try_send(sample).is_ok() };
+        if !queued {
+            self.dropped += 1;
         }
     }
 }
