@@ -188,8 +188,9 @@ def wheel_legged_humanoid():
         r, w = WH["wheel_r"], WH["wheel_w"]
         com, I = sided(side, [0.0, 0.004, 0.0], wheel_inertia(1.3, r, w))
         b.link(f"{side}_wheel", 1.3, com, I,
-               geoms=[("collision", "cylinder", {"radius": r, "length": w}, (0, 0, 0), (math.pi / 2, 0, 0),
-                       f"{side}_wheel_collision"),
+               # Collides as a sphere of the wheel's radius: one contact point under the axle, where a
+               # cylinder on a plane gives two at its rim edges that scrub in turns (docs/wheel_contact.md).
+               geoms=[("collision", "sphere", {"radius": r}, (0, 0, 0), (0, 0, 0), f"{side}_wheel_collision"),
                       ("visual", "cylinder", {"radius": r, "length": w}, (0, 0, 0), (math.pi / 2, 0, 0), None),
                       vis_box((0.02, w + 0.002, 0.2), (0, 0, 0))])  # spoke, to see it turn
         b.joint(f"{side}_hip_abduction", "revolute", "base", f"{side}_hip", (0, s * WH["hip_y"], WH["hip_z"]),
@@ -223,7 +224,7 @@ def wheel_legged_humanoid():
         for k, v in WH["standing"].items():
             standing[f"{side}_{k}"] = s * v if k == "shoulder_roll" else v
     contacts = [dict(name=f"{s}_wheel_contact", kind="wheel", frame=f"{s}_wheel", radius=WH["wheel_r"],
-                     axis=[0.0, 1.0, 0.0]) for s in ("left", "right")]
+                     axis=[0.0, 1.0, 0.0], crown_radius=WH["wheel_r"]) for s in ("left", "right")]
     return b, standing, contacts
 
 
@@ -252,10 +253,10 @@ def standing_height(urdf, standing, contacts):
         else:
             a = T.rotation @ np.array(c["axis"])
             n = np.array([0, 0, 1.0])
-            t = np.cross(a, n)
-            d = np.cross(t, a)
+            d = n - a * a.dot(n)
             d /= np.linalg.norm(d)
-            zs.append((T.translation - c["radius"] * d)[2])
+            rho = c.get("crown_radius", 0.0)
+            zs.append((T.translation - (c["radius"] - rho) * d - rho * n)[2])
     assert max(zs) - min(zs) < 1e-12, zs
     h = -min(zs)
     q[2] = h

@@ -42,6 +42,7 @@ struct ContactSpec {
     frame: String,
     radius: Option<f64>,
     axis: Option<[f64; 3]>,
+    crown_radius: Option<f64>,
 }
 
 #[derive(Debug, Deserialize, Clone, Copy, PartialEq, Eq)]
@@ -82,8 +83,11 @@ pub enum ContactGeometry {
     /// contact point at rest while its centre moves by r·θ.
     Ball { radius: f64 },
     /// A wheel of `radius` about `axis` (in the wheel frame) rolling on flat
-    /// ground; the contact is the wheel's lowest point.
-    Wheel { radius: f64, axis: Vector3<f64> },
+    /// ground. Its tyre's cross-section is a circle of `crown_radius` ρ
+    /// (0: a thin disc; `radius`: a sphere, as the project's wheels collide in
+    /// MuJoCo): the tread is the torus swept by that circle, and the contact
+    /// is its lowest point.
+    Wheel { radius: f64, axis: Vector3<f64>, crown_radius: f64 },
 }
 
 /// A contact of the robot with the ground.
@@ -109,37 +113,28 @@ pub struct ContactPoint {
 impl Contact {
     /// The contact point on flat ground with normal `n` (world z). For a ball
     /// with centre c: `p = c − r n`, in a frame with z = n and x the foot
-    /// frame's x projected on the ground. For a wheel with centre c and world
-    /// axis a: `t = a × n`, `d = normalize(t × a)`, `p = c − r d` (the point of
-    /// the rim closest to the ground), x along t (the rolling direction).
+    /// frame's x projected on the ground. For a wheel with centre c, world
+    /// axis a and crown radius ρ: `t = a × n`, `d = normalize(n − a (a·n))`
+    /// (towards the ground, in the wheel plane), `p = c − (r − ρ) d − ρ n`
+    /// (the lowest point of the tread torus), x along t (the rolling direction).
     /// Needs `forward_kinematics` at q.
     pub fn point(&self, model: &Model, data: &Data) -> ContactPoint {
         let f = &model.frames[self.frame];
         let placement: Se3 = data.o_m_i[f.parent_joint].compose(&f.placement);
-        match self.geometry {
-            ContactGeometry::Point => {
-                ContactPoint { joint: f.parent_joint, position: placement.translation, rotation: placement.rotation }
-            }
+        let n = Vector3::z();
+        let (offset, rotation) = match self.geometry {
+            ContactGeometry::Point => (Vector3::zeros(), placement.rotation),
             ContactGeometry::Ball { radius } => {
-                let n = Vector3::z();
                 let x_foot = placement.rotation.column(0).into_owned();
-                let rotation = ground_frame(&(x_foot - n * n.dot(&x_foot)), &n);
-                ContactPoint { joint: f.parent_joint, position: placement.translation - n * radius, rotation }
+                (-n * radius, ground_frame(&(x_foot - n * n.dot(&x_foot)), &n))
             }
-            ContactGeometry::Wheel { radius, axis } => {
-                let n = Vector3::z();
+            ContactGeometry::Wheel { radius, axis, crown_radius } => {
                 let a = placement.rotation * axis;
-                let t = a.cross(&n);
-                let d = t.cross(&a);
-                let norm = d.norm();
-                let d = if norm > 1e-9 { d / norm } else { n };
-                ContactPoint {
-                    joint: f.parent_joint,
-                    position: placement.translation - d * radius,
-                    rotation: ground_frame(&t, &n),
-                }
+                let d = wheel_down(&a, &n).0;
+                (-d * (radius - crown_radius) - n * crown_radius, ground_frame(&a.cross(&n), &n))
             }
-        }
+        };
+        ContactPoint { joint: f.parent_joint, position: placement.translation + offset, rotation }
     }
 
     /// Jacobian (6 × nv, `[linear; angular]`, world axes) of the body point
@@ -151,29 +146,56 @@ impl Contact {
     }
 
     /// Acceleration drift `J̇ v` of the contact (world axes), the q̈-free part
-    /// of `d/dt (J(q) v)`. For a point or wheel contact: the classical
-    /// acceleration of the body point in contact. For a ball the contact point
-    /// `p = c − r n` is not a fixed point of the body (it moves over the
-    /// sphere as it rolls), so `d/dt (J v)` is the drift of `p̈ = c̈`: the
-    /// material point's classical acceleration plus `ω × (ω × r n)` (which
-    /// cancels its centripetal term) — a ball rolling on the ground keeps its
-    /// centre at height r, it does not accelerate into the ground.
+    /// of `d/dt (J(q) v)`, where `J(q)` is the Jacobian of the body point at
+    /// the contact `p(q) = c + o(q)`. For a point contact o = 0 and this is the
+    /// material point's classical acceleration. A ball's or wheel's contact
+    /// moves over the body as it rolls, so with ω the body's angular velocity
+    /// `d/dt (v_c + ω × o) = a_c + ω̇ × o + ω × ȯ`, while the material point's
+    /// classical acceleration is `a_c + ω̇ × o + ω × (ω × o)`:
+    /// `J̇ v = a_classical − ω × (ω × o) + ω × ȯ`.
+    /// The middle term cancels the centripetal `ω² r` of the rim point (8.3 m/s²
+    /// towards the axle at 1 m/s with r = 0.12): a wheel rolling without
+    /// slipping keeps its centre at height r, it does not accelerate into the
+    /// ground. For a ball o = −r n is constant; for a wheel
+    /// `ȯ = −(r − ρ) ḋ`, with d moving only as the axis tilts (`ȧ = ω × a`).
     /// Needs `forward_kinematics(q, v, 0)`.
     pub fn jdot_v(&self, model: &Model, data: &Data) -> Motion {
-        self.jdot_v_at(data, &self.point(model, data))
+        self.jdot_v_at(model, data, &self.point(model, data))
     }
 
     /// [`Contact::jdot_v`] at the contact point `p` already found by
     /// [`Contact::point`] or [`Contact::jacobian`] for this state.
-    pub fn jdot_v_at(&self, data: &Data, p: &ContactPoint) -> Motion {
-        let mut a =
+    pub fn jdot_v_at(&self, model: &Model, data: &Data, p: &ContactPoint) -> Motion {
+        let mut acc =
             point_classical_acceleration(data, p.joint, &p.position, &p.rotation, ReferenceFrame::LocalWorldAligned);
-        if let ContactGeometry::Ball { radius } = self.geometry {
-            let w = data.ov[p.joint].angular;
-            a.linear += w.cross(&w.cross(&(Vector3::z() * radius)));
+        let w = data.ov[p.joint].angular;
+        let n = Vector3::z();
+        match self.geometry {
+            ContactGeometry::Point => {}
+            ContactGeometry::Ball { radius } => acc.linear -= w.cross(&w.cross(&(-n * radius))),
+            ContactGeometry::Wheel { radius, axis, crown_radius } => {
+                let f = &model.frames[self.frame];
+                let a = data.o_m_i[f.parent_joint].rotation * f.placement.rotation * axis;
+                let (d, u_norm) = wheel_down(&a, &n);
+                let o = -d * (radius - crown_radius) - n * crown_radius;
+                // u = n − a (a·n), d = u/|u|: ḋ = (u̇ − d (d·u̇)) / |u|.
+                let a_dot = w.cross(&a);
+                let u_dot = -a_dot * a.dot(&n) - a * a_dot.dot(&n);
+                let d_dot = if u_norm > 1e-9 { (u_dot - d * d.dot(&u_dot)) / u_norm } else { Vector3::zeros() };
+                acc.linear += -w.cross(&w.cross(&o)) + w.cross(&(-d_dot * (radius - crown_radius)));
+            }
         }
-        a
+        acc
     }
+}
+
+/// The unit direction from a wheel's axle towards the ground in the wheel's
+/// plane, `d = u / |u|` with `u = n − a (a·n)`, and `|u|` (d = n when the
+/// axis is vertical).
+fn wheel_down(a: &Vector3<f64>, n: &Vector3<f64>) -> (Vector3<f64>, f64) {
+    let u = n - a * a.dot(n);
+    let norm = u.norm();
+    if norm > 1e-9 { (u / norm, norm) } else { (*n, 0.0) }
 }
 
 /// The contact frame on the ground: z along the normal `n`, x along
@@ -244,6 +266,9 @@ impl Robot {
         let mut contacts = Vec::new();
         for (i, c) in file.contacts.iter().enumerate() {
             let key = format!("contacts[{i}]");
+            if c.crown_radius.is_some() && c.kind != ContactKindSpec::Wheel {
+                return Err(cross(&format!("{key}.crown_radius"), "only a wheel contact takes a crown_radius".into()));
+            }
             let geometry = match (c.kind, c.radius, c.axis) {
                 (ContactKindSpec::Point, None, None) => ContactGeometry::Point,
                 (ContactKindSpec::Point, _, _) => {
@@ -259,7 +284,14 @@ impl Robot {
                     ));
                 }
                 (ContactKindSpec::Wheel, Some(r), Some(a)) if r > 0.0 && Vector3::from(a).norm() > 1e-9 => {
-                    ContactGeometry::Wheel { radius: r, axis: Vector3::from(a).normalize() }
+                    let crown_radius = c.crown_radius.unwrap_or(0.0);
+                    if !(0.0..=r).contains(&crown_radius) {
+                        return Err(cross(
+                            &format!("{key}.crown_radius"),
+                            format!("need 0 ≤ crown_radius ≤ radius (got {crown_radius} > {r})"),
+                        ));
+                    }
+                    ContactGeometry::Wheel { radius: r, axis: Vector3::from(a).normalize(), crown_radius }
                 }
                 (ContactKindSpec::Wheel, _, _) => {
                     return Err(cross(

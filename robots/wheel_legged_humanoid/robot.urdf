@@ -72,9 +72,9 @@
       <inertia ixx="0.005789333333333334" ixy="0" ixz="0" iyy="0.011232" iyz="0" izz="0.005789333333333334" />
     </inertial>
     <collision name="left_wheel_collision">
-      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0" />
+      <origin xyz="0 0 0" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.12" length="0.04" />
+        <sphere radius="0.12" />
       </geometry>
     </collision>
     <visual>
@@ -164,9 +164,9 @@
       <inertia ixx="0.005789333333333334" ixy="0" ixz="0" iyy="0.011232" iyz="0" izz="0.005789333333333334" />
     </inertial>
     <collision name="right_wheel_collision">
-      <origin xyz="0 0 0" rpy="1.5707963267948966 0 0" />
+      <origin xyz="0 0 0" rpy="0 0 0" />
       <geometry>
-        <cylinder radius="0.12" length="0.04" />
+        <sphere radius="0.12" />
       </geometry>
     </collision>
     <visual>

@@ -49,7 +49,7 @@
               <inertial pos="0 0.004 0" mass="1.3" fullinertia="0.005789333333333334 0.011232 0.005789333333333334 0 0 0" />
               <geom type="cylinder" size="0.12 0.02" pos="0 0 0" quat="0.7071067811865476 0.7071067811865475 0 0" class="visual" />
               <geom type="box" size="0.01 0.021 0.1" pos="0 0 0" class="visual" />
-              <geom name="left_wheel_collision" type="cylinder" size="0.12 0.02" pos="0 0 0" quat="0.7071067811865476 0.7071067811865475 0 0" class="collision" />
+              <geom name="left_wheel_collision" type="sphere" size="0.12" pos="0 0 0" class="collision" />
             </body>
           </body>
         </body>
@@ -71,7 +71,7 @@
               <inertial pos="0 -0.004 0" mass="1.3" fullinertia="0.005789333333333334 0.011232 0.005789333333333334 0 0 0" />
               <geom type="cylinder" size="0.12 0.02" pos="0 0 0" quat="0.7071067811865476 0.7071067811865475 0 0" class="visual" />
               <geom type="box" size="0.01 0.021 0.1" pos="0 0 0" class="visual" />
-              <geom name="right_wheel_collision" type="cylinder" size="0.12 0.02" pos="0 0 0" quat="0.7071067811865476 0.7071067811865475 0 0" class="collision" />
+              <geom name="right_wheel_collision" type="sphere" size="0.12" pos="0 0 0" class="collision" />
             </body>
           </body>
         </body>

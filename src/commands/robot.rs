@@ -164,7 +164,9 @@ fn print_summary(robot: &Robot) {
         let kind = match c.geometry {
             ContactGeometry::Point => "point".to_string(),
             ContactGeometry::Ball { radius } => format!("rolling ball, r = {radius} m"),
-            ContactGeometry::Wheel { radius, .. } => format!("rolling wheel, r = {radius} m"),
+            ContactGeometry::Wheel { radius, crown_radius, .. } => {
+                format!("rolling wheel, r = {radius} m, crown ρ = {crown_radius} m")
+            }
         };
         println!("    {:<20} {} on frame '{}'", c.name, kind, model.frames[c.frame].name);
     }

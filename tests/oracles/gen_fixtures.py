@@ -69,7 +69,8 @@ def body_masses(model, cfg, child):
 def rolling_contact_point(c, R, contact):
     """Lowest point on flat ground (normal n = z) of a rolling contact with centre c.
 
-    Ball: p = c - r n. Wheel of world axis a: p = c - r d, d = normalize((a x n) x a)."""
+    Ball: p = c - r n. Wheel of world axis a and crown radius rho (the tread's cross-section):
+    p = c - (r - rho) d - rho n, d = normalize((a x n) x a)."""
     n = np.array([0.0, 0.0, 1.0])
     r = contact["radius"]
     if contact["kind"] == "ball":
@@ -78,7 +79,48 @@ def rolling_contact_point(c, R, contact):
     t = np.cross(a, n)
     d = np.cross(t, a)
     d /= np.linalg.norm(d)
-    return c - r * d
+    rho = contact.get("crown_radius", 0.0)
+    return c - (r - rho) * d - rho * n
+
+
+def rolling_offset(R, w, contact):
+    """o = p - c of a rolling contact (body orientation R, angular velocity w, world) and do/dt."""
+    n = np.array([0.0, 0.0, 1.0])
+    r = contact["radius"]
+    if contact["kind"] == "ball":
+        return -r * n, np.zeros(3)
+    rho = contact.get("crown_radius", 0.0)
+    a = R @ np.asarray(contact["axis"], float)
+    u = n - a * a.dot(n)
+    d = u / np.linalg.norm(u)
+    a_dot = np.cross(w, a)
+    u_dot = -a_dot * a.dot(n) - a * a_dot.dot(n)
+    d_dot = (u_dot - d * d.dot(u_dot)) / np.linalg.norm(u)
+    return -(r - rho) * d - rho * n, -(r - rho) * d_dot
+
+
+def rolling_jacobian(model, q, contact):
+    """LOCAL_WORLD_ALIGNED Jacobian of the body point at a rolling contact, at q."""
+    import pinocchio as pin
+
+    fid = model.getFrameId(contact["frame"], pin.FrameType.BODY)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    T = data.oMf[fid]
+    p = rolling_contact_point(T.translation, T.rotation, contact)
+    jid = model.frames[fid].parentJoint
+    pin.computeJointJacobians(model, data, q)
+    J = pin.getJointJacobian(model, data, jid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    J[:3] += np.cross(J[3:].T, p - data.oMi[jid].translation).T  # shift the point: v_p = v_o + w x (p - o)
+    return J
+
+
+def rolling_drift_fd(model, q, v, contact, h=1e-6):
+    """d/dt (J(q) v) with v held, by central differences along v."""
+    import pinocchio as pin
+
+    qp, qm = pin.integrate(model, q, h * v), pin.integrate(model, q, -h * v)
+    return (rolling_jacobian(model, qp, contact) @ v - rolling_jacobian(model, qm, contact) @ v) / (2 * h)
 
 
 def random_state(model, rng):
@@ -179,12 +221,16 @@ def generate(name):
         for c in contacts:
             acc = pin.getFrameClassicalAcceleration(model, data, c["_fid"], LWA)
             lin = acc.linear.copy()
-            if c["kind"] == "ball":
-                # p = centre - r n moves over the sphere: d/dt(J v) adds w x (w x r n) to the
-                # material point's classical acceleration (p'' = centre'').
+            if c["kind"] in ("ball", "wheel"):
+                # The contact point p(q) = c + o(q) moves over the body as it rolls:
+                # d/dt(J v) = a_classical - w x (w x o) + w x do/dt (see Contact::jdot_v).
                 w = pin.getFrameVelocity(model, data, c["_fid"], LWA).angular
-                lin += np.cross(w, np.cross(w, np.array([0.0, 0.0, c["radius"]])))
+                o, o_dot = rolling_offset(data.oMf[c["_body_fid"]].rotation, w, c)
+                lin += -np.cross(w, np.cross(w, o)) + np.cross(w, o_dot)
             cs[c["name"]]["jdot_v"] = L(np.concatenate([lin, acc.angular]))
+            fd = rolling_drift_fd(model, q, v, c) if c["kind"] in ("ball", "wheel") else None
+            if fd is not None:  # the formula against pinocchio's J(q) v differentiated along v
+                assert np.allclose(lin, fd[:3], atol=1e-5) and np.allclose(acc.angular, fd[3:], atol=1e-5), (lin, fd)
         # MuJoCo's mass matrix, in pinocchio's velocity convention
         mjd.qpos[:] = conv.q_to_mj(q)
         mjd.qvel[:] = conv.v_to_mj(q, v)

@@ -261,7 +261,9 @@ def test_robot_toml_schema(name):
             assert set(c) == {"name", "kind", "frame", "radius"}
             assert c["radius"] == FOOT_RADIUS[name]
         else:
-            assert c["kind"] == "wheel" and set(c) == {"name", "kind", "frame", "radius", "axis"}
+            assert c["kind"] == "wheel" and {"name", "kind", "frame", "radius", "axis"} <= set(c) <= {
+                "name", "kind", "frame", "radius", "axis", "crown_radius"}
+            assert 0.0 <= c.get("crown_radius", 0.0) <= c["radius"]
             assert 0.10 <= c["radius"] <= 0.13 and len(c["axis"]) == 3
     for jn, jc in cfg["joints"].items():
         assert set(jc) == {"torque_limit", "velocity_limit", "kp", "kd"}, jn
@@ -310,7 +312,10 @@ def test_robot_toml_consistent(name):
             axis = [float(x) for x in r.urdf_joints[jn].find("axis").get("xyz").split()]
             np.testing.assert_allclose(axis, c["axis"])
             geom = r.mjm.geom(f"{c['frame']}_collision")
-            assert geom.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER
+            if c.get("crown_radius", 0.0) == pytest.approx(c["radius"]):  # a spherical tread
+                assert geom.type[0] == mujoco.mjtGeom.mjGEOM_SPHERE
+            else:
+                assert geom.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER
             assert geom.size[0] == pytest.approx(c["radius"])
 
 
@@ -442,19 +447,21 @@ def test_fixtures_up_to_date_and_valid(name, tmp_path):
             if c["kind"] == "wheel":
                 np.testing.assert_allclose(cs["rotation"], np.eye(3), atol=1e-14)
                 np.testing.assert_allclose(cs["jacobian_local"], J, atol=1e-12)
-                # the contact point is the wheel's lowest point: radius below the centre (wheel axle not vertical)
+                # the contact point is the tread's lowest point: the crown circle's centre lies in
+                # the wheel plane at r - rho from the axle, and p is rho below it
                 wfid = r.model.getFrameId(c["frame"], pin.FrameType.BODY)
                 pin.framesForwardKinematics(r.model, r.data, q)
                 centre = r.data.oMf[wfid].translation
-                p = np.array(cs["position"])
-                assert np.linalg.norm(p - centre) == pytest.approx(c["radius"], abs=1e-12)
+                rho = c.get("crown_radius", 0.0)
+                crown = np.array(cs["position"]) + np.array([0.0, 0.0, rho])
+                assert np.linalg.norm(crown - centre) == pytest.approx(c["radius"] - rho, abs=1e-12)
                 axis = r.data.oMf[wfid].rotation @ np.array(c["axis"])
-                assert abs(np.dot(p - centre, axis)) < 1e-12
+                assert abs(np.dot(crown - centre, axis)) < 1e-12
 
 
 @pytest.mark.parametrize("name", ["wheel_legged_humanoid", "point_foot"])
 def test_fixture_rolling_contact_point_kinematics(name):
-    """A wheel's or ball's contact jacobian/jdot_v are those of a point fixed on its body: check by finite differences."""
+    """A wheel's or ball's contact jacobian is the body point's at the contact, and jdot_v is d/dt (J(q) v): check by finite differences."""
     r = robot(name)
     fx = json.load(open(os.path.join(gen_fixtures.REPO, "tests", "fixtures", f"{name}.json")))
     s = fx["states"][0]
@@ -487,15 +494,11 @@ def test_fixture_rolling_contact_point_kinematics(name):
     eps = 1e-6
     vel = (point(eps) - point(-eps)) / (2 * eps)
     np.testing.assert_allclose(np.array(cs["jacobian"])[0:3] @ v, vel, atol=1e-7)
-    eps = 1e-4
-    # with a = 0 along this path v is constant in the Lie-group sense: a wheel's drift is the
-    # classical acceleration of its material point; a ball's is d/dt (J(q) v), since the lowest
-    # point moves over the sphere
-    if c["kind"] == "ball":
-        eps = 1e-6
-        acc = (contact_velocity(eps) - contact_velocity(-eps)) / (2 * eps)
-    else:
-        acc = (point(eps) - 2 * point(0.0) + point(-eps)) / eps ** 2
+    # with a = 0 along this path v is constant in the Lie-group sense: the drift is d/dt (J(q) v),
+    # for a ball or a wheel alike, since the lowest point moves over the sphere or the tread as it
+    # rolls (it is not the material point's classical acceleration, which has the centripetal w^2 r)
+    eps = 1e-6
+    acc = (contact_velocity(eps) - contact_velocity(-eps)) / (2 * eps)
     np.testing.assert_allclose(np.array(cs["jdot_v"])[0:3], acc, atol=1e-5)
 
 

@@ -57,7 +57,7 @@ impl RobotDynamics {
         forward_kinematics(model, d, q, Some(v), Some(&self.zero));
         for (k, c) in robot.contacts.iter().enumerate() {
             self.contact_points[k] = c.jacobian(model, d, &mut self.contact_jacobians[k]);
-            self.contact_drifts[k] = c.jdot_v_at(d, &self.contact_points[k]);
+            self.contact_drifts[k] = c.jdot_v_at(model, d, &self.contact_points[k]);
         }
         frame_jacobian(model, d, robot.base_frame, ReferenceFrame::LocalWorldAligned, &mut self.base_jacobian);
     }
