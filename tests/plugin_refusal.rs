@@ -102,8 +102,14 @@ fn an_unknown_plugin_name_lists_where_the_loader_looked() {
 /// `ContactPlan` (held in `Plan::contacts`, a `Vec`) with one more field, and
 /// the one place stride-core builds it.
 const DRIFT: [(&str, &str); 2] = [
-    ("    pub swing_duration: f64,\n}\n", "    pub swing_duration: f64,\n    pub touchdown_height: f64,\n}\n"),
-    ("swing_elapsed: 0.0, swing_duration: 0.0 };", "swing_elapsed: 0.0, swing_duration: 0.0, touchdown_height: 0.0 };"),
+    (
+        "    pub rolling_acceleration: f64,\n}\n",
+        "    pub rolling_acceleration: f64,\n    pub touchdown_height: f64,\n}\n",
+    ),
+    (
+        "            rolling_acceleration: 0.0,\n        }",
+        "            rolling_acceleration: 0.0,\n            touchdown_height: 0.0,\n        }",
+    ),
 ];
 
 /// Copies `src` to `dst` (`edit` rewriting each file's contents on the way,

@@ -182,6 +182,8 @@ pub struct ScenarioConfig {
     pub step_in_place_until_s: f64,
     #[serde(default)]
     pub walk: WalkConfig,
+    #[serde(default)]
+    pub height: HeightConfig,
     /// Scripted perturbations, applied by the bridge.
     #[serde(default)]
     pub push: Vec<PushConfig>,
@@ -204,6 +206,26 @@ pub struct WalkConfig {
 pub struct VelocityChange {
     pub at_s: f64,
     pub velocity: [f64; 3],
+}
+
+/// `[scenario.height]`: a base-height command, for planners that take one
+/// (a wheel-legged robot's `wheel_balance`).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct HeightConfig {
+    /// Base height above the ground from the start [m]; none: the planner's own.
+    #[serde(default)]
+    pub base_height: Option<f64>,
+    /// Height changes: from `at_s` on, `base_height`.
+    #[serde(default)]
+    pub changes: Vec<HeightChange>,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HeightChange {
+    pub at_s: f64,
+    pub base_height: f64,
 }
 
 /// `[[scenario.push]]`: a force on a body for a while.
@@ -361,6 +383,10 @@ pub const SCHEMA: &[SchemaKey] = &[
     key("scenario.walk.changes", "array of tables", "[]", "velocity changes: { at_s, velocity = [vx, vy, yaw_rate] }"),
     key("scenario.walk.changes[].at_s", "float", "required", "time of the change [s]"),
     key("scenario.walk.changes[].velocity", "[vx, vy, yaw_rate]", "required", "velocity from then on"),
+    key("scenario.height.base_height", "float", "planner's", "base height command from the start [m]"),
+    key("scenario.height.changes", "array of tables", "[]", "height changes: { at_s, base_height }"),
+    key("scenario.height.changes[].at_s", "float", "required", "time of the change [s]"),
+    key("scenario.height.changes[].base_height", "float", "required", "base height from then on [m]"),
     key("scenario.push", "array of tables", "[]", "scripted pushes applied by the bridge"),
     key("scenario.push[].at_s", "float", "required", "start of the push [s]"),
     key("scenario.push[].force_n", "[x, y, z]", "required", "world-frame force [N]"),

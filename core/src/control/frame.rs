@@ -32,6 +32,29 @@ pub struct ContactPlan {
     /// Swing: time since lift-off and planned swing duration [s].
     pub swing_elapsed: f64,
     pub swing_duration: f64,
+    /// A rolling contact's planned speed and acceleration along its rolling
+    /// direction (a wheel: its axle over the ground) [m/s, m/s²]; 0 for feet.
+    pub rolling_velocity: f64,
+    pub rolling_acceleration: f64,
+}
+
+impl ContactPlan {
+    /// In stance at `target`, not rolling.
+    pub fn stance(target: Vector3<f64>) -> Self {
+        ContactPlan {
+            stance: true,
+            target,
+            swing_elapsed: 0.0,
+            swing_duration: 0.0,
+            rolling_velocity: 0.0,
+            rolling_acceleration: 0.0,
+        }
+    }
+
+    /// Swinging towards `target`, `elapsed` of `duration` [s] into the swing.
+    pub fn swing(target: Vector3<f64>, elapsed: f64, duration: f64) -> Self {
+        ContactPlan { stance: false, swing_elapsed: elapsed, swing_duration: duration, ..Self::stance(target) }
+    }
 }
 
 /// The planner's output.
@@ -95,7 +118,7 @@ impl ControlFrame {
         let nc = robot.contacts.len();
         let nv = robot.model.nv;
         let nj = robot.model.n_actuated();
-        let idle = ContactPlan { stance: true, target: Vector3::zeros(), swing_elapsed: 0.0, swing_duration: 0.0 };
+        let idle = ContactPlan::stance(Vector3::zeros());
         ControlFrame {
             plan: Plan {
                 phase: Phase::Stand,

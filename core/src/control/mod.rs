@@ -7,6 +7,7 @@
 pub mod claims;
 mod dynamics;
 mod frame;
+pub mod reference;
 mod stage;
 
 pub use claims::{Claims, FrameAccess, Slot, SlotAccess, Slots};

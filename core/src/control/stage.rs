@@ -56,6 +56,9 @@ pub struct OperatorCommand {
     pub phase: Phase,
     /// Desired base velocity `[v_x, v_y, yaw rate]` (heading frame).
     pub velocity: [f64; 3],
+    /// Desired base height above the ground [m], if the scenario sets one
+    /// (`[scenario.height]`); else the planner's own.
+    pub base_height: Option<f64>,
 }
 
 /// Everything a stage may read during one tick.

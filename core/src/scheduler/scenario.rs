@@ -1,6 +1,7 @@
 //! What the operator asks for at time t: the scenario's phases (stand →
 //! step in place → walk) and velocity schedule, and a live velocity command
-//! (from zenoh) that takes precedence while it is fresh.
+//! (from zenoh) that takes precedence while it is fresh, and the base-height
+//! schedule.
 
 use crate::config::run::ScenarioConfig;
 use crate::control::{OperatorCommand, Phase};
@@ -38,14 +39,21 @@ impl Scenario {
             Phase::Walk => live.unwrap_or(scheduled),
             _ => [0.0; 3],
         };
-        OperatorCommand { phase, velocity }
+        let h = &c.height;
+        let base_height = h
+            .changes
+            .iter()
+            .filter(|ch| ch.at_s <= t)
+            .max_by(|a, b| a.at_s.total_cmp(&b.at_s))
+            .map_or(h.base_height, |ch| Some(ch.base_height));
+        OperatorCommand { phase, velocity, base_height }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::run::{VelocityChange, WalkConfig};
+    use crate::config::run::{HeightChange, HeightConfig, VelocityChange, WalkConfig};
 
     #[test]
     fn phases_and_velocity_schedule() {
@@ -56,9 +64,21 @@ mod tests {
                 velocity: [1.0, 0.0, 0.0],
                 changes: vec![VelocityChange { at_s: 5.0, velocity: [0.5, 0.1, 0.2] }],
             },
+            height: HeightConfig {
+                base_height: None,
+                changes: vec![
+                    HeightChange { at_s: 3.0, base_height: 0.6 },
+                    HeightChange { at_s: 7.0, base_height: 0.7 },
+                ],
+            },
             push: vec![],
         });
-        assert_eq!(s.operator_at(0.2, None), OperatorCommand { phase: Phase::Stand, velocity: [0.0; 3] });
+        assert_eq!(
+            s.operator_at(0.2, None),
+            OperatorCommand { phase: Phase::Stand, velocity: [0.0; 3], base_height: None }
+        );
+        assert_eq!(s.operator_at(3.0, None).base_height, Some(0.6));
+        assert_eq!(s.operator_at(8.0, None).base_height, Some(0.7));
         assert_eq!(s.operator_at(1.0, None).phase, Phase::StepInPlace);
         assert_eq!(s.operator_at(1.0, Some([1.0, 0.0, 0.0])).velocity, [0.0; 3]);
         assert_eq!(s.operator_at(2.0, None).velocity, [1.0, 0.0, 0.0]);

@@ -39,8 +39,8 @@
 //! rolling ball's contact point moves with the ball (r·θ over a step).
 //!
 //! Velocity reference: the command is rate-limited (`max_acceleration`, `max_yaw_acceleration`,
-//! see [`slew`]); the heading ψ integrates the limited yaw rate and is kept within a leash of the
-//! measured base yaw ([`leash_heading`]): a point-foot robot without hip yaw rotates only through
+//! see [`slew`](stride_core::control::reference::slew)); the heading ψ integrates the limited yaw rate and is kept within a leash of the
+//! measured base yaw ([`leash_heading`](stride_core::control::reference::leash_heading)): a point-foot robot without hip yaw rotates only through
 //! its swing leg and contact forces, so the foot-placement frame waits for the base.
 //!
 //! ## CoM reference (what the balance stage tracks)
@@ -99,6 +99,7 @@ use nominal::{Gait, Nominal, Side};
 use serde::Deserialize;
 use step_qp::{StepInputs, StepQp, StepSolution, Weights};
 use stride_core::config::ConfigError;
+use stride_core::control::reference::{leash_heading, rz, slew, yaw_of};
 use stride_core::control::{
     Claims, FrameAccess, Params, Phase, RobotDynamics, Slot, Stage, StageError, StageKind, StagePlugin, TickContext,
 };
@@ -136,10 +137,10 @@ pub struct DcmPlannerParams {
     /// Integral gain k_v [1/s] of the walking-velocity correction (0: the
     /// seed's open-loop nominal step length): see [`velocity_correction`].
     pub velocity_feedback: f64,
-    /// Rate limits of the walking-velocity reference [m/s², rad/s²] (see [`slew`]).
+    /// Rate limits of the walking-velocity reference [m/s², rad/s²] (see `stride_core::control::reference::slew`).
     pub max_acceleration: f64,
     pub max_yaw_acceleration: f64,
-    /// Largest difference between the heading reference and the measured base yaw [rad] (see [`leash_heading`]).
+    /// Largest difference between the heading reference and the measured base yaw [rad] (see `stride_core::control::reference::leash_heading`).
     pub heading_leash: f64,
     /// Added to the leash per rad/s of yaw-rate reference [s]: a turning base lags its reference.
     pub heading_leash_per_yaw_rate: f64,
@@ -231,22 +232,6 @@ pub struct DcmPlanner {
     pub last_inputs: Option<StepInputs>,
 }
 
-/// The velocity reference moved towards `target` by at most `limit·dt` per
-/// axis (a rate limit: a commanded velocity step becomes a ramp, so the
-/// nominal step and DCM offset change by small amounts per tick).
-pub fn slew(current: [f64; 3], target: [f64; 3], limit: [f64; 3], dt: f64) -> [f64; 3] {
-    let mut out = current;
-    for k in 0..3 {
-        let step = limit[k] * dt;
-        out[k] = if step.is_finite() && step >= 0.0 {
-            current[k] + (target[k] - current[k]).clamp(-step, step)
-        } else {
-            target[k]
-        };
-    }
-    out
-}
-
 /// Largest walking-velocity correction [m/s], per axis.
 const MAX_VELOCITY_BIAS: f64 = 0.5;
 
@@ -263,26 +248,6 @@ pub fn velocity_correction(bias: [f64; 2], command: [f64; 2], measured: [f64; 2]
         out[k] = if b.is_finite() { b.clamp(-MAX_VELOCITY_BIAS, MAX_VELOCITY_BIAS) } else { bias[k] };
     }
     out
-}
-
-/// `heading` moved to within `leash` [rad] of the measured base `yaw` (angles
-/// compared modulo 2π); unchanged when either is not finite.
-pub fn leash_heading(heading: f64, yaw: f64, leash: f64) -> f64 {
-    use std::f64::consts::PI;
-    if !(heading.is_finite() && yaw.is_finite()) {
-        return heading;
-    }
-    let e = (heading - yaw + PI).rem_euclid(2.0 * PI) - PI;
-    if e.abs() > leash { heading - e + e.signum() * leash } else { heading }
-}
-
-fn yaw_of(r: &Matrix3<f64>) -> f64 {
-    r[(1, 0)].atan2(r[(0, 0)])
-}
-
-fn rz(yaw: f64) -> Matrix3<f64> {
-    let (s, c) = yaw.sin_cos();
-    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
 }
 
 fn finite3(v: &Vector3<f64>) -> bool {
@@ -733,12 +698,7 @@ impl Stage for DcmPlanner {
         let ground = p.ground_height;
         let zc = ground + self.z_c;
         for cp in plan.contacts.iter_mut() {
-            *cp = stride_core::control::ContactPlan {
-                stance: true,
-                target: Vector3::zeros(),
-                swing_elapsed: 0.0,
-                swing_duration: 0.0,
-            };
+            *cp = stride_core::control::ContactPlan::stance(Vector3::zeros());
         }
         plan.base_rotation = rz(self.heading);
         plan.base_angular_velocity = Vector3::new(0.0, 0.0, yaw_rate);
@@ -767,12 +727,7 @@ impl Stage for DcmPlanner {
                 let (si, wi) = (self.side_index(self.stance), self.side_index(self.stance.other()));
                 let u0 = self.feet[Self::feet_slot(self.stance)];
                 plan.contacts[si].target = u0;
-                plan.contacts[wi] = stride_core::control::ContactPlan {
-                    stance: false,
-                    target: self.landing_point(),
-                    swing_elapsed: t,
-                    swing_duration: t_step,
-                };
+                plan.contacts[wi] = stride_core::control::ContactPlan::swing(self.landing_point(), t, t_step);
                 if finite3(&c) && finite3(&vc) {
                     plan.com = Vector3::new(c.x, c.y, zc);
                     plan.com_velocity = Vector3::new(vc.x, vc.y, 0.0);

@@ -450,8 +450,10 @@ fn lipm_run(
 fn lipm_step_in_place_is_bounded() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
-    let op =
-        |t: f64| OperatorCommand { phase: if t < 0.5 { Phase::Stand } else { Phase::StepInPlace }, velocity: [0.0; 3] };
+    let op = |t: f64| OperatorCommand {
+        phase: if t < 0.5 { Phase::Stand } else { Phase::StepInPlace },
+        ..Default::default()
+    };
     let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None, true);
     assert!(log.len() > 15, "steps: {}", log.len());
     let c0 = log[0].1;
@@ -467,8 +469,11 @@ fn lipm_step_in_place_is_bounded() {
 fn lipm_walk_reaches_commanded_velocity() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
-    let op =
-        |t: f64| OperatorCommand { phase: if t < 0.3 { Phase::Stand } else { Phase::Walk }, velocity: [0.5, 0.0, 0.0] };
+    let op = |t: f64| OperatorCommand {
+        phase: if t < 0.3 { Phase::Stand } else { Phase::Walk },
+        velocity: [0.5, 0.0, 0.0],
+        base_height: None,
+    };
     let (log, _) = lipm_run(&mut h, &mut pl, 6.0, op, None, true);
     let (t0, c0) = log[log.len() / 2];
     let (t1, c1) = log[log.len() - 1];
@@ -491,6 +496,7 @@ fn lipm_push_is_recovered_sooner_with_timing_adaptation() {
         let op = |t: f64| OperatorCommand {
             phase: if t < 0.3 { Phase::Stand } else { Phase::StepInPlace },
             velocity: [0.0; 3],
+            base_height: None,
         };
         let (log, min_t) = lipm_run(&mut h, &mut pl, 5.0, op, Some((1.52, Vector3::new(0.5, 0.0, 0.0))), true);
         let c_end = log.last().unwrap().1;
@@ -515,8 +521,11 @@ fn lipm_push_is_recovered_sooner_with_timing_adaptation() {
 fn turning_rotates_heading_and_base_reference() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
-    let op =
-        |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
+    let op = |t: f64| OperatorCommand {
+        phase: if t < 0.2 { Phase::Stand } else { Phase::Walk },
+        velocity: [0.2, 0.0, 0.5],
+        base_height: None,
+    };
     let (_log, _) = lipm_run(&mut h, &mut pl, 2.2, op, None, true);
     let yaw = yaw_of(&h.frame.plan.base_rotation);
     // the yaw-rate reference ramps at max_yaw_acceleration = 2 rad/s² to 0.5 rad/s
@@ -529,8 +538,11 @@ fn turning_rotates_heading_and_base_reference() {
 fn heading_waits_for_a_base_that_does_not_turn() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |p| p.early_touchdown = false);
-    let op =
-        |t: f64| OperatorCommand { phase: if t < 0.2 { Phase::Stand } else { Phase::Walk }, velocity: [0.2, 0.0, 0.5] };
+    let op = |t: f64| OperatorCommand {
+        phase: if t < 0.2 { Phase::Stand } else { Phase::Walk },
+        velocity: [0.2, 0.0, 0.5],
+        base_height: None,
+    };
     let (_log, _) = lipm_run(&mut h, &mut pl, 2.2, op, None, false);
     let yaw = yaw_of(&h.frame.plan.base_rotation);
     // leash = heading_leash + heading_leash_per_yaw_rate·|ψ̇| = 0.2 + 0.4·0.5
@@ -538,43 +550,10 @@ fn heading_waits_for_a_base_that_does_not_turn() {
 }
 
 #[test]
-fn slew_ramps_each_axis_at_its_limit() {
-    use crate::slew;
-    let mut v = [0.0; 3];
-    for _ in 0..500 {
-        v = slew(v, [1.0, -0.3, 0.5], [1.0, 1.0, 2.0], 1e-3);
-    }
-    assert!(close(v[0], 0.5, 1e-9) && close(v[1], -0.3, 1e-12) && close(v[2], 0.5, 1e-12), "{v:?}");
-    // an infinite limit (or dt without a limit) jumps to the target; NaN targets are the caller's to filter
-    assert_eq!(slew([0.0; 3], [1.0, 2.0, 3.0], [f64::INFINITY; 3], 1e-3), [1.0, 2.0, 3.0]);
-    assert_eq!(slew([0.0; 3], [1.0, 2.0, 3.0], [1.0; 3], 0.0), [0.0; 3]);
-}
-
-#[test]
-fn leash_compares_angles_modulo_two_pi() {
-    use crate::leash_heading;
-    use std::f64::consts::PI;
-    assert!(close(leash_heading(0.1, 0.0, 0.2), 0.1, 1e-15));
-    assert!(close(leash_heading(0.5, 0.0, 0.2), 0.2, 1e-15));
-    assert!(close(leash_heading(-0.5, 0.0, 0.2), -0.2, 1e-15));
-    // 3.1 and −3.1 are 0.083 apart across ±π: inside the leash, unchanged
-    assert!(close(leash_heading(3.1, -3.1, 0.2), 3.1, 1e-15));
-    // heading π − 0.05 with the base at −π + 0.5 (0.55 rad behind it across ±π): pulled to 0.2 behind the base
-    let h = leash_heading(PI - 0.05, -PI + 0.5, 0.2);
-    assert!(
-        close((h - (-PI + 0.5 - 0.2)).rem_euclid(2.0 * PI), 0.0, 1e-12)
-            || close((h - (-PI + 0.5 - 0.2)).rem_euclid(2.0 * PI), 2.0 * PI, 1e-12),
-        "{h}"
-    );
-    assert!(leash_heading(f64::NAN, 0.0, 0.2).is_nan());
-    assert!(close(leash_heading(0.3, f64::NAN, 0.2), 0.3, 0.0));
-}
-
-#[test]
 fn bad_numbers_fall_back_and_count() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |_| {});
-    let step = OperatorCommand { phase: Phase::StepInPlace, velocity: [0.0; 3] };
+    let step = OperatorCommand { phase: Phase::StepInPlace, velocity: [0.0; 3], base_height: None };
     h.tick(&mut pl, 0, 0.001, step).unwrap();
     h.tick(&mut pl, 1, 0.001, step).unwrap();
     assert_eq!(pl.qp_failures, 0);
@@ -591,7 +570,7 @@ fn bad_numbers_fall_back_and_count() {
     assert_eq!(pl.qp_failures, 2, "{:?}", pl.solution());
     assert_eq!(pl.solution(), before);
     // NaN commands and time do not panic.
-    let bad = OperatorCommand { phase: Phase::Walk, velocity: [f64::NAN, f64::INFINITY, f64::NAN] };
+    let bad = OperatorCommand { phase: Phase::Walk, velocity: [f64::NAN, f64::INFINITY, f64::NAN], base_height: None };
     let ctx = TickContext {
         tick: 4,
         time: f64::NAN,
@@ -615,7 +594,7 @@ fn first_step_before_any_solution_falls_back_to_nominal() {
     let mut h = Harness::new();
     let mut pl = planner(&h.robot, |_| {});
     h.dynamics.data.com = Vector3::new(f64::NAN, 0.0, 0.0);
-    let step = OperatorCommand { phase: Phase::StepInPlace, velocity: [0.0; 3] };
+    let step = OperatorCommand { phase: Phase::StepInPlace, velocity: [0.0; 3], base_height: None };
     h.tick(&mut pl, 0, 0.001, step).unwrap();
     assert_eq!(pl.qp_failures, 1);
     let n = pl.gait.nominal([0.0, 0.0], Side::Right);
@@ -774,6 +753,7 @@ fn lipm_walk(
             Phase::Walk
         },
         velocity: [1.0, 0.0, 0.0],
+        base_height: None,
     };
     let mut h = Harness::new();
     let mut pl = walk_config_planner(&h.robot, adapt_timing, edit);

@@ -139,14 +139,8 @@ fn run(
     let mut t = 0.0;
     h.dynamics.contact_points[1].position = Vector3::new(start.x, start.y, R);
     while t < duration(t) - 1e-9 {
-        h.frame.plan.contacts[0] = ContactPlan {
-            stance: true,
-            target: h.dynamics.contact_points[0].position,
-            swing_elapsed: 0.0,
-            swing_duration: 0.0,
-        };
-        h.frame.plan.contacts[1] =
-            ContactPlan { stance: false, target: target(t), swing_elapsed: t, swing_duration: duration(t) };
+        h.frame.plan.contacts[0] = ContactPlan::stance(h.dynamics.contact_points[0].position);
+        h.frame.plan.contacts[1] = ContactPlan::swing(target(t), t, duration(t));
         h.tick(st, 10.0 + t, dt).unwrap();
         let r = h.frame.swing[1];
         assert!(r.active && !h.frame.swing[0].active);
@@ -236,16 +230,11 @@ fn qp_failure_keeps_previous_polynomial() {
     let mut h = Harness::new();
     let mut st = SwingPolynomial::from_params(SwingParams::default(), &h.robot).unwrap();
     let land = Vector3::new(0.2, -0.12, R);
-    h.frame.plan.contacts[1] = ContactPlan { stance: false, target: land, swing_elapsed: 0.0, swing_duration: 0.3 };
+    h.frame.plan.contacts[1] = ContactPlan::swing(land, 0.0, 0.3);
     h.tick(&mut st, 0.0, 0.001).unwrap();
     let first = h.frame.swing[1];
     // a NaN target: the QP is not solved, the previous polynomial continues
-    h.frame.plan.contacts[1] = ContactPlan {
-        stance: false,
-        target: Vector3::new(f64::NAN, 0.0, 0.0),
-        swing_elapsed: 0.001,
-        swing_duration: 0.3,
-    };
+    h.frame.plan.contacts[1] = ContactPlan::swing(Vector3::new(f64::NAN, 0.0, 0.0), 0.001, 0.3);
     h.tick(&mut st, 0.001, 0.001).unwrap();
     assert_eq!(st.qp_failures(), 1);
     let r = h.frame.swing[1];
@@ -258,7 +247,7 @@ fn qp_failure_keeps_previous_polynomial() {
     // NaN measurement at lift-off with no previous plan: holds the target, no panic
     let mut st2 = SwingPolynomial::from_params(SwingParams::default(), &h.robot).unwrap();
     h.dynamics.contact_points[1].position = Vector3::new(f64::NAN, 0.0, 0.0);
-    h.frame.plan.contacts[1] = ContactPlan { stance: false, target: land, swing_elapsed: 0.0, swing_duration: 0.3 };
+    h.frame.plan.contacts[1] = ContactPlan::swing(land, 0.0, 0.3);
     h.tick(&mut st2, 0.0, 0.001).unwrap();
     assert_eq!(st2.qp_failures(), 1);
     assert_eq!(h.frame.swing[1].position, land);
