@@ -22,10 +22,11 @@
 //!
 //! The stack is the stage's `[[stages.tasks]]` in the config (highest
 //! priority first; each entry a task kind from any plug-in, e.g. `wbc_tasks`,
-//! plus its own parameters). Without one, the seed's four tasks plus a
-//! posture task in what is left:
+//! plus its own parameters), and it is required: the seed's is
 //!   `contact` (stance contacts) → `body_orientation` → `com` →
-//!   `frame_position` per contact (while it swings) → `joint_posture`.
+//!   `frame_position` per contact (while it swings) → `joint_posture`
+//! (`configs/point_foot_walk.toml`); a wheeled robot's starts with
+//! `rolling_contact` instead (`configs/wheel_legged_humanoid_drive.toml`).
 //!
 //! Counters: `ik_failures` (ticks whose result was not finite: `joints.valid`
 //! false, `q_d = q`, `v_d = a_d = 0`), `task_failures` (tasks skipped because
@@ -52,23 +53,6 @@ struct IkParams {
 
 fn default_threshold() -> f64 {
     1e-3
-}
-
-/// The default stack for `robot` (see the crate docs).
-pub fn default_stack(robot: &Robot) -> Vec<toml::Table> {
-    let kind = |k: &str| {
-        let mut t = toml::Table::new();
-        t.insert("kind".into(), k.into());
-        t
-    };
-    let mut v = vec![kind("contact"), kind("body_orientation"), kind("com")];
-    for c in &robot.contacts {
-        let mut t = kind("frame_position");
-        t.insert("contact".into(), c.name.clone().into());
-        v.push(t);
-    }
-    v.push(kind("joint_posture"));
-    v
 }
 
 /// One task of the stack and its preallocated scratch.
@@ -213,10 +197,8 @@ impl TaskPriorityIk {
 impl StagePlugin for TaskPriorityIk {
     const NAME: &'static str = "task_priority_ik";
     const KIND: StageKind = StageKind::KinematicWbc;
-    /// Writes the joint reference. Reads what its default stack (the seed's:
-    /// contacts, base orientation, CoM, swing feet) reads, the plan and the
-    /// swing references; a configured stack adds what its tasks read.
-    const CLAIMS: Claims = Claims::new(&[Slot::Plan, Slot::Swing], &[Slot::Joints]);
+    /// Writes the joint reference; reads what the tasks of its stack read.
+    const CLAIMS: Claims = Claims::new(&[], &[Slot::Joints]);
 
     fn create(params: &Params, robot: &Robot) -> Result<Self, ConfigError> {
         let p: IkParams = params.parse()?;
@@ -228,19 +210,13 @@ impl StagePlugin for TaskPriorityIk {
                 .error(&format!("{}.singular_threshold", params.key), "singular_threshold must be finite and > 0"));
         }
         // The stack comes from the config's `[[stages.tasks]]`, built by the
-        // framework from whichever plug-ins export the task kinds; without
-        // one, the seed's stack from `wbc_tasks`.
-        let mut tasks = params.take_tasks();
+        // framework from whichever plug-ins export the task kinds.
+        let tasks = params.take_tasks();
         if tasks.is_empty() {
-            for (i, mut table) in default_stack(robot).into_iter().enumerate() {
-                let key = format!("{}.default_tasks[{i}]", params.key);
-                let kind = table.remove("kind").and_then(|k| k.as_str().map(str::to_string)).unwrap_or_default();
-                let sub = Params::new(&table, params.file, params.text, params.span.clone(), &key);
-                match wbc_tasks::create_task(&kind, &sub, robot) {
-                    Some(task) => tasks.push(task?),
-                    None => return Err(params.error(&key, format!("unknown task kind '{kind}'"))),
-                }
-            }
+            return Err(params.error(
+                params.key.trim_end_matches(".params"),
+                "task_priority_ik needs a task stack: [[stages.tasks]] entries, highest priority first",
+            ));
         }
         Ok(Self::from_tasks(tasks, p.singular_threshold, p.damping, robot.model.nv))
     }

@@ -18,13 +18,16 @@ tasks = [
 ]
 "#;
 
+/// What the stack's tasks read (the stage itself reads nothing more).
+const READS: Claims = Claims::new(&[Slot::Plan, Slot::Swing], &[Slot::Joints]);
+
 #[test]
-fn default_stack_builds_and_holds_still_at_the_plan() {
+fn seed_stack_builds_and_holds_still_at_the_plan() {
     let fx = Fixture::point_foot();
-    let mut ik = make("", &fx);
+    let mut ik = make(EXPLICIT, &fx);
     assert_eq!(ik.len(), 3 + fx.robot.contacts.len() + 1);
     let mut frame = fx.frame();
-    ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+    ik.process(&fx.ctx(), &mut frame.access(READS)).unwrap();
     assert!(frame.joints.valid);
     assert!(ik.delta_q().norm() < 1e-9, "Δq = {}", ik.delta_q());
     assert!(frame.joints.a.iter().all(|x| x.is_finite()));
@@ -33,7 +36,7 @@ fn default_stack_builds_and_holds_still_at_the_plan() {
 #[test]
 fn bad_params_are_located_errors() {
     let fx = Fixture::point_foot();
-    for bad in ["damping = -1.0", "dampin = 1.0"] {
+    for bad in ["damping = -1.0", "dampin = 1.0", ""] {
         let r = with_params(bad, &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot));
         assert!(r.is_err(), "{bad} accepted");
     }
@@ -48,7 +51,7 @@ fn iterating_reaches_a_reachable_target() {
     frame.plan.base_rotation = axis_angle(&Vector3::new(0.3, 0.2, 1.0).normalize(), 0.08) * frame.plan.base_rotation;
     let feet: Vec<Vector3<f64>> = frame.plan.contacts.iter().map(|c| c.target).collect();
     for _ in 0..30 {
-        ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+        ik.process(&fx.ctx(), &mut frame.access(READS)).unwrap();
         assert!(frame.joints.valid);
         let (q, v) = (frame.joints.q.clone(), DVector::zeros(fx.robot.model.nv));
         fx.set(&q, &v);
@@ -94,7 +97,7 @@ fn lower_priorities_never_disturb_higher_ones() {
         for n in 1..=stack.len() {
             let text = format!("tasks = [{}]", stack[..n].join(", "));
             let mut ik = make(&text, &fx);
-            ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+            ik.process(&fx.ctx(), &mut frame.access(READS)).unwrap();
             let j: Vec<_> = (0..n).map(|i| ik.task_output(i).jacobian.clone()).collect();
             results.push((ik.delta_q().clone(), frame.joints.v.clone(), frame.joints.a.clone(), j));
         }
@@ -120,7 +123,7 @@ fn accelerations_satisfy_the_top_task() {
     for seed in 0..20 {
         fx.randomize(100 + seed, 0.15, 1.0);
         let mut frame = if seed % 2 == 0 { single_support_frame(&fx) } else { fx.frame() };
-        ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+        ik.process(&fx.ctx(), &mut frame.access(READS)).unwrap();
         assert!(frame.joints.valid);
         let t = ik.task_output(0);
         // Contact task: ẍ = 0 on stance rows.
@@ -141,27 +144,36 @@ fn accelerations_satisfy_the_top_task() {
 #[test]
 fn non_finite_input_falls_back() {
     let mut fx = Fixture::point_foot();
-    let mut ik = make("", &fx);
+    let mut ik = make(EXPLICIT, &fx);
     let mut frame = fx.frame();
     frame.plan.com.x = f64::NAN;
-    ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+    ik.process(&fx.ctx(), &mut frame.access(READS)).unwrap();
     assert!(!frame.joints.valid);
     assert!(frame.joints.q.iter().chain(frame.joints.a.iter()).all(|x| x.is_finite()));
     assert_eq!(ik.counters()[0], ("ik_failures", 1.0));
     fx.randomize(3, 0.05, 0.1);
     let mut frame = fx.frame();
-    ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+    ik.process(&fx.ctx(), &mut frame.access(READS)).unwrap();
     assert!(frame.joints.valid);
 }
 
 #[test]
 fn runs_on_the_wheel_legged_humanoid() {
     let mut fx = Fixture::new("wheel_legged_humanoid");
-    let mut ik = make("", &fx);
+    let stack = r#"
+tasks = [
+  { kind = "rolling_contact" },
+  { kind = "body_orientation" },
+  { kind = "com" },
+  { kind = "wheel_drive" },
+  { kind = "joint_posture" },
+]
+"#;
+    let mut ik = make(stack, &fx);
     fx.randomize(7, 0.05, 0.2);
     let mut frame = fx.frame();
     frame.plan.com.z -= 0.02;
-    ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+    ik.process(&fx.ctx(), &mut frame.access(READS)).unwrap();
     assert!(frame.joints.valid);
 }
 
@@ -171,13 +183,13 @@ fn runs_on_the_wheel_legged_humanoid() {
 fn timing_point_foot() {
     let mut fx = Fixture::point_foot();
     fx.randomize(1, 0.05, 0.2);
-    let mut ik = make("", &fx);
+    let mut ik = make(EXPLICIT, &fx);
     for (name, frame) in [("double", fx.frame()), ("single", single_support_frame(&fx))] {
         let mut frame = frame;
         let mut t = Vec::new();
         for _ in 0..2000 {
             let s = std::time::Instant::now();
-            ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+            ik.process(&fx.ctx(), &mut frame.access(READS)).unwrap();
             t.push(s.elapsed().as_secs_f64() * 1e6);
         }
         println!("task_priority_ik point_foot {name} support: median {:.1} µs", median_us(&mut t));

@@ -14,12 +14,14 @@
 //! Kinds ([`TASK_KINDS`], built by [`create_task`]):
 //! - `contact`: 3 position rows per selected stance contact.
 //! - `frame_position`: a swing foot tracking `frame.swing[k]`, or any frame to a fixed target.
-//!
-//! Each kind's `READS` says which slots of the frame it reads: `plan` for
-//! all but `joint_posture` (nothing), and `swing` too for `frame_position`.
 //! - `body_orientation`: base orientation, `log(R_d Rᵀ)`, angular rows.
 //! - `com`: CoM position rows from `jacobian_com`.
 //! - `joint_posture`: selected joints to `standing_q` or given targets.
+//! - `rolling_contact` ([`wheel`]): a wheel's rolling, lateral and normal rows, contact frame.
+//! - `wheel_drive` ([`wheel`]): a wheel's axle speed over the ground, from the plan.
+//!
+//! Each kind's `READS` says which slots of the frame it reads: `plan` for
+//! all but `joint_posture` (nothing), and `swing` too for `frame_position`.
 //!
 //! Also: [`linalg`] (allocation-free Cholesky for small SPD systems),
 //! [`cone`] (the linearised friction cone shared by the balance QP and WBIC),
@@ -29,16 +31,25 @@ pub mod cone;
 pub mod linalg;
 pub mod tasks;
 pub mod testing;
+pub mod wheel;
 
 pub use tasks::{BodyOrientationTask, ComTask, ContactTask, FramePositionTask, JointPostureTask};
+pub use wheel::{RollingContactTask, WheelDriveTask};
 
 use stride_core::config::ConfigError;
 use stride_core::control::{Params, Task, TaskPlugin};
 use stride_core::robot::Robot;
 
 /// The task kinds of this crate, as configs name them.
-pub const TASK_KINDS: &[&str] =
-    &[ContactTask::NAME, FramePositionTask::NAME, BodyOrientationTask::NAME, ComTask::NAME, JointPostureTask::NAME];
+pub const TASK_KINDS: &[&str] = &[
+    ContactTask::NAME,
+    FramePositionTask::NAME,
+    BodyOrientationTask::NAME,
+    ComTask::NAME,
+    JointPostureTask::NAME,
+    RollingContactTask::NAME,
+    WheelDriveTask::NAME,
+];
 
 /// Builds a task of this crate by kind; `None` if the kind is not one of [`TASK_KINDS`].
 pub fn create_task(kind: &str, params: &Params, robot: &Robot) -> Option<Result<Box<dyn Task>, ConfigError>> {
@@ -51,8 +62,12 @@ pub fn create_task(kind: &str, params: &Params, robot: &Robot) -> Option<Result<
         BodyOrientationTask::NAME => boxed::<BodyOrientationTask>(params, robot),
         ComTask::NAME => boxed::<ComTask>(params, robot),
         JointPostureTask::NAME => boxed::<JointPostureTask>(params, robot),
+        RollingContactTask::NAME => boxed::<RollingContactTask>(params, robot),
+        WheelDriveTask::NAME => boxed::<WheelDriveTask>(params, robot),
         _ => return None,
     })
 }
 
-stride_core::export_plugin! { stages: [], tasks: [ContactTask, FramePositionTask, BodyOrientationTask, ComTask, JointPostureTask] }
+stride_core::export_plugin! { stages: [], tasks: [
+    ContactTask, FramePositionTask, BodyOrientationTask, ComTask, JointPostureTask, RollingContactTask, WheelDriveTask
+] }

@@ -20,7 +20,7 @@ fn row_dot(out: &TaskOutput, r: usize, v: &DVector<f64>) -> f64 {
 }
 
 /// `ẍ_des += kp e + kd (ẋ_des − J v)` on every row (no-op with zero gains).
-fn add_feedback(out: &mut TaskOutput, v: &DVector<f64>, kp: f64, kd: f64) {
+pub(crate) fn add_feedback(out: &mut TaskOutput, v: &DVector<f64>, kp: f64, kd: f64) {
     if kp == 0.0 && kd == 0.0 {
         return;
     }
@@ -30,7 +30,7 @@ fn add_feedback(out: &mut TaskOutput, v: &DVector<f64>, kp: f64, kd: f64) {
     }
 }
 
-fn contact_index(robot: &Robot, params: &Params, key: &str, name: &str) -> Result<usize, ConfigError> {
+pub(crate) fn contact_index(robot: &Robot, params: &Params, key: &str, name: &str) -> Result<usize, ConfigError> {
     robot.contacts.iter().position(|c| c.name == name).ok_or_else(|| {
         let names: Vec<&str> = robot.contacts.iter().map(|c| c.name.as_str()).collect();
         params.error(
@@ -40,7 +40,7 @@ fn contact_index(robot: &Robot, params: &Params, key: &str, name: &str) -> Resul
     })
 }
 
-fn check_gains(params: &Params, kp: f64, kd: f64) -> Result<(), ConfigError> {
+pub(crate) fn check_gains(params: &Params, kp: f64, kd: f64) -> Result<(), ConfigError> {
     if !(kp >= 0.0 && kd >= 0.0 && kp.is_finite() && kd.is_finite()) {
         return Err(params.error(&format!("{}.kp", params.key), "gains kp, kd must be finite and ≥ 0"));
     }
@@ -478,17 +478,28 @@ mod tests {
     /// Jacobian the finite difference of its error.
     #[test]
     fn drifts_match_finite_differences() {
-        let mut fx = Fixture::point_foot();
+        check_drifts(
+            Fixture::point_foot(),
+            &[
+                "kind = 'contact'",
+                "kind = 'body_orientation'",
+                "kind = 'com'",
+                "kind = 'joint_posture'",
+                "kind = 'frame_position'\nframe = 'left_foot'",
+            ],
+        );
+        check_drifts(
+            Fixture::new("wheel_legged_humanoid"),
+            &["kind = 'contact'", "kind = 'rolling_contact'", "kind = 'wheel_drive'", "kind = 'com'"],
+        );
+    }
+
+    /// [`drifts_match_finite_differences`] for the task kinds `kinds` (TOML
+    /// with `kind = '…'` first) on `fx` at a random state.
+    fn check_drifts(mut fx: Fixture, kinds: &[&str]) {
         fx.randomize(11, 0.1, 1.0);
         let mut frame = fx.frame();
         let frame = frame.access(Claims::new(&[Slot::Plan, Slot::Swing], &[]));
-        let kinds = [
-            "kind = 'contact'",
-            "kind = 'body_orientation'",
-            "kind = 'com'",
-            "kind = 'joint_posture'",
-            "kind = 'frame_position'\nframe = 'left_foot'",
-        ];
         let (q0, v0) = (fx.q.clone(), fx.v.clone());
         let dt = 1e-6;
         let mut q1 = q0.clone();
@@ -506,7 +517,7 @@ mod tests {
             task.update(&fx.ctx(), &frame, &mut b).unwrap();
             let fd = (&b.jacobian - &a.jacobian) * &v0 / dt;
             assert!((&fd - &a.drift).norm() < 1e-4 * (1.0 + fd.norm()), "{kind}: drift {} vs fd {}", a.drift, fd);
-            if kind != "contact" {
+            if !["contact", "rolling_contact", "wheel_drive"].contains(&kind.as_str()) {
                 // d(error)/dt = −J v (targets fixed; orientation error to first order).
                 let de = (&b.error - &a.error) / dt;
                 let jv = &a.jacobian * &v0;
