@@ -19,9 +19,12 @@
 //! max_base_height]`. A wheeled robot cannot move sideways: `v_y` is ignored.
 //!
 //! **Plan** (world frame):
-//! - contacts: every wheel in stance at its contact point, each rolling at
-//!   its measured axle speed with acceleration `u`
-//!   (`rolling_velocity`, `rolling_acceleration`, for the `wheel_drive` task);
+//! - contacts: every wheel in stance at its contact point, a wheel at
+//!   lateral offset y from the midpoint rolling at `ṡ − ψ̇_ref y` (ṡ the
+//!   measured mean axle speed) with acceleration `u − ψ̈_ref y`
+//!   (`rolling_velocity`, `rolling_acceleration`, for the `wheel_drive`
+//!   task): the wheels' speed difference is the reference's yaw rate, so the
+//!   base's turn does not have to come from the legs scissoring;
 //! - CoM: sagittally as measured, accelerating at `ω₀² e` (the pendulum's
 //!   own fall, which the wheels' acceleration steers); laterally over the
 //!   wheels' midpoint, with the centripetal `v ψ̇` of a turn; vertically at the
@@ -266,9 +269,10 @@ impl Stage for WheelBalance {
         let op = ctx.operator.velocity;
         let target = [op[0], 0.0, op[2]];
         let target = if target.iter().all(|x| x.is_finite()) { target } else { [0.0; 3] };
-        let v_before = self.velocity_reference[0];
+        let before = self.velocity_reference;
         self.velocity_reference = slew(self.velocity_reference, target, self.limits, dt);
-        let a_ref = (self.velocity_reference[0] - v_before) / dt;
+        let a_ref = (self.velocity_reference[0] - before[0]) / dt;
+        let yaw_acceleration = (self.velocity_reference[2] - before[2]) / dt;
         let [v_ref, _, yaw_rate] = self.velocity_reference;
         self.heading = leash_heading(self.heading + yaw_rate * dt, yaw, self.heading_leash);
         let h_cmd = ctx.operator.base_height.filter(|h| h.is_finite()).unwrap_or(self.default_height);
@@ -299,12 +303,11 @@ impl Stage for WheelBalance {
             *cp = ContactPlan::stance(dy.contact_points[k].position);
         }
         for &k in &self.wheels {
-            let f = &model.frames[ctx.robot.contacts[k].frame];
-            let centre = d.o_m_i[f.parent_joint].act_point(&f.placement.translation);
-            let t = dy.contact_points[k].rotation.column(0).into_owned();
+            // A wheel at lateral offset y from the midpoint rolls at ṡ − ψ̇ y as the base turns.
+            let y = (dy.contact_points[k].position - p).dot(&y_h);
             let cp = &mut plan.contacts[k];
-            cp.rolling_velocity = d.ov[f.parent_joint].point_velocity(&centre).dot(&t);
-            cp.rolling_acceleration = u;
+            cp.rolling_velocity = s_dot - yaw_rate * y;
+            cp.rolling_acceleration = u - yaw_acceleration * y;
         }
         let lateral = (p - c).dot(&y_h);
         plan.com = c + y_h * lateral + Vector3::z() * (self.height_reference - h_base);
