@@ -53,6 +53,7 @@ pub fn channels(robot: &Robot, stage_names: &[String]) -> Channels {
                 csv.push(format!("{}_{what}_{a}", c.name));
             }
         }
+        csv.push(format!("{}_measured_fn", c.name));
     }
     let mut published: Vec<String> = [
         "tick_us",
@@ -116,6 +117,7 @@ fn write_row(out: &mut impl Write, s: &TelemetrySample) -> std::io::Result<()> {
         {
             write!(out, ",{x}")?;
         }
+        write!(out, ",{}", s.measured_normal_force[k])?;
     }
     writeln!(out)
 }

@@ -229,6 +229,7 @@ impl Controller {
             let swing = &self.frame.swing[k];
             s.contact_reference[k] =
                 if swing.active { swing.position } else { self.dynamics.contact_points[k].position }.into();
+            s.measured_normal_force[k] = state.contacts.get(k).map_or(0.0, |c| c.normal_force);
         }
     }
 }

@@ -37,6 +37,9 @@ pub struct TelemetrySample {
     pub contact_force: Vec<[f64; 3]>,
     pub contact_position: Vec<[f64; 3]>,
     pub contact_reference: Vec<[f64; 3]>,
+    /// Per contact: the normal force the bridge measured [N] (0 when it
+    /// reports none: hardware without contact sensing).
+    pub measured_normal_force: Vec<f64>,
 }
 
 impl TelemetrySample {
@@ -51,6 +54,7 @@ impl TelemetrySample {
             contact_force: vec![[0.0; 3]; nc],
             contact_position: vec![[0.0; 3]; nc],
             contact_reference: vec![[0.0; 3]; nc],
+            measured_normal_force: vec![0.0; nc],
             ..Default::default()
         }
     }

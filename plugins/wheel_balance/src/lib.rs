@@ -14,6 +14,10 @@
 //! **References**: the operator's forward velocity and yaw rate, rate
 //! limited (`max_acceleration`, `max_yaw_acceleration`); the heading ψ
 //! integrates the yaw rate, kept within `heading_leash` of the measured yaw;
+//! while driving (a non-zero reference or command) the distance error `s −
+//! s_ref` leaks away with time constant `position_leak_time`, so after a
+//! push the robot returns to the commanded speed rather than chasing the
+//! distance it lost; standing, it holds its place;
 //! the base height from `[scenario.height]` (else `base_height`), rate
 //! limited by `max_height_rate` and clamped to `[min_base_height,
 //! max_base_height]`. A wheeled robot cannot move sideways: `v_y` is ignored.
@@ -45,6 +49,7 @@
 //! lqr_q = [10, 20, 400, 10]   # weights of s, ṗ, e, ė errors [1/m², s²/m², 1/m², s²/m²]
 //! lqr_r = 1.0                 # weight of u [s⁴/m²]
 //! max_position_error = 0.5    # clamp of s − s_ref [m]
+//! position_leak_time = 1.0    # time constant of forgetting s − s_ref while driving [s]
 //! max_wheel_acceleration = 8.0 # clamp of u [m/s²]
 //! ground_height = 0.0         # [m]
 //! ```
@@ -83,6 +88,8 @@ struct WheelBalanceParams {
     lqr_r: f64,
     #[serde(default = "d_pos_err")]
     max_position_error: f64,
+    #[serde(default = "d_leak")]
+    position_leak_time: f64,
     #[serde(default = "d_wheel_acc")]
     max_wheel_acceleration: f64,
     #[serde(default)]
@@ -113,6 +120,9 @@ fn d_r() -> f64 {
 fn d_pos_err() -> f64 {
     0.5
 }
+fn d_leak() -> f64 {
+    1.0
+}
 fn d_wheel_acc() -> f64 {
     8.0
 }
@@ -130,6 +140,7 @@ pub struct WheelBalance {
     q: Vector4<f64>,
     r: f64,
     max_position_error: f64,
+    position_leak_time: f64,
     max_wheel_acceleration: f64,
     ground: f64,
     // --- state ---
@@ -180,6 +191,7 @@ impl WheelBalance {
             ("heading_leash", p.heading_leash),
             ("lqr_r", p.lqr_r),
             ("max_position_error", p.max_position_error),
+            ("position_leak_time", p.position_leak_time),
             ("max_wheel_acceleration", p.max_wheel_acceleration),
         ] {
             if !(v > 0.0 && v.is_finite()) {
@@ -201,6 +213,7 @@ impl WheelBalance {
             q: Vector4::from(p.lqr_q),
             r: p.lqr_r,
             max_position_error: p.max_position_error,
+            position_leak_time: p.position_leak_time,
             max_wheel_acceleration: p.max_wheel_acceleration,
             ground: p.ground_height,
             started: false,
@@ -286,8 +299,10 @@ impl Stage for WheelBalance {
         let z_c = (c.z - self.ground + (self.height_reference - h_base)).max(0.05);
         let omega = (self.gravity / z_c).sqrt();
         let s_dot = p_dot.dot(&x_h);
-        self.position_error =
-            (self.position_error + (s_dot - v_ref) * dt).clamp(-self.max_position_error, self.max_position_error);
+        let driving = v_ref != 0.0 || target[0] != 0.0;
+        let leak = if driving { self.position_error / self.position_leak_time } else { 0.0 };
+        self.position_error = (self.position_error + (s_dot - v_ref - leak) * dt)
+            .clamp(-self.max_position_error, self.max_position_error);
         let e = (c - p).dot(&x_h);
         let e_dot = (c_dot - p_dot).dot(&x_h);
         let x = Vector4::new(self.position_error, s_dot - v_ref, e - a_ref / (omega * omega), e_dot);
