@@ -25,7 +25,11 @@ pub fn channels(robot: &Robot, stage_names: &[String]) -> Channels {
     let m = &robot.model;
     let mut csv: Vec<String> = ["t", "tick", "tick_us"].iter().map(|s| s.to_string()).collect();
     csv.extend(stage_names.iter().map(|s| format!("{s}_us")));
-    csv.extend(["safe_mode", "faults", "phase", "cmd_vx", "cmd_vy", "cmd_yaw_rate"].iter().map(|s| s.to_string()));
+    csv.extend(
+        ["safe_mode", "faults", "phase", "cmd_vx", "cmd_vy", "cmd_yaw_rate", "cmd_base_height"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
     csv.extend(
         ["base_x", "base_y", "base_z", "base_qx", "base_qy", "base_qz", "base_qw"].iter().map(|s| s.to_string()),
     );
@@ -92,8 +96,14 @@ fn write_row(out: &mut impl Write, s: &TelemetrySample) -> std::io::Result<()> {
     let phase = s.phase as u8;
     write!(
         out,
-        ",{},{},{},{},{},{}",
-        s.safe_mode as u8, s.faults, phase, s.velocity_command[0], s.velocity_command[1], s.velocity_command[2]
+        ",{},{},{},{},{},{},{}",
+        s.safe_mode as u8,
+        s.faults,
+        phase,
+        s.velocity_command[0],
+        s.velocity_command[1],
+        s.velocity_command[2],
+        s.base_height_command
     )?;
     for x in &s.q[..7] {
         write!(out, ",{x}")?;

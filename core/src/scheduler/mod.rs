@@ -216,6 +216,7 @@ impl Controller {
         s.tau.copy_from_slice(&self.frame.command.tau_ff);
         s.phase = operator.phase;
         s.velocity_command = operator.velocity;
+        s.base_height_command = operator.base_height.unwrap_or(f64::NAN);
         s.com = d.com.into();
         s.com_velocity = d.vcom.into();
         s.dcm = plan.dcm.into();

@@ -23,6 +23,8 @@ pub struct TelemetrySample {
     pub tau: Vec<f64>,
     pub phase: Phase,
     pub velocity_command: [f64; 3],
+    /// The base-height command [m]; NaN when the scenario sets none.
+    pub base_height_command: f64,
     pub com: [f64; 3],
     pub com_velocity: [f64; 3],
     pub dcm: [f64; 3],
