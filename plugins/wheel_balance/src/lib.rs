@@ -46,7 +46,7 @@
 //! max_acceleration = 0.75     # rate limit of the forward velocity reference [m/s²]
 //! max_yaw_acceleration = 2.0  # [rad/s²]
 //! heading_leash = 0.3         # [rad]
-//! lqr_q = [10, 20, 400, 10]   # weights of s, ṗ, e, ė errors [1/m², s²/m², 1/m², s²/m²]
+//! lqr_q = [100, 30, 400, 10]  # weights of s, ṗ, e, ė errors [1/m², s²/m², 1/m², s²/m²]
 //! lqr_r = 1.0                 # weight of u [s⁴/m²]
 //! max_position_error = 0.5    # clamp of s − s_ref [m]
 //! position_leak_time = 1.0    # time constant of forgetting s − s_ref while driving [s]
@@ -112,7 +112,7 @@ fn d_leash() -> f64 {
     0.3
 }
 fn d_q() -> [f64; 4] {
-    [10.0, 20.0, 400.0, 10.0]
+    [100.0, 30.0, 400.0, 10.0]
 }
 fn d_r() -> f64 {
     1.0

@@ -1,0 +1,215 @@
+//! The wheel-legged humanoid balancing and driving in MuJoCo (lockstep), the
+//! issue's targets: standing still, driving forward and backward, stopping
+//! where a perfect stop would, turning in place and while driving, changing
+//! height, and recovering from pushes standing and at 1 m/s. These runs step
+//! MuJoCo in process (`tests/backends.rs` drives the same config over zenoh
+//! with the Python bridge, and `tests/monitor_and_cmd_vel.rs` drives it live
+//! with `stride cmd-vel`).
+
+mod common;
+
+use common::*;
+use std::path::Path;
+
+const CONFIG: &str = "configs/wheel_legged_humanoid_drive.toml";
+
+/// A run's telemetry, column by name, with the base's attitude.
+struct Log {
+    header: Vec<String>,
+    rows: Vec<Vec<f64>>,
+    /// Per tick: roll, pitch [rad] and unwrapped yaw [rad].
+    attitude: Vec<[f64; 3]>,
+}
+
+impl Log {
+    fn read(dir: &Path) -> Log {
+        let (header, rows) = read_csv(&dir.join("telemetry.csv"));
+        let col = |n: &str| header.iter().position(|h| h == n).unwrap_or_else(|| panic!("no column {n}"));
+        let (qx, qy, qz, qw) = (col("base_qx"), col("base_qy"), col("base_qz"), col("base_qw"));
+        let mut attitude: Vec<[f64; 3]> = Vec::with_capacity(rows.len());
+        for r in &rows {
+            let (x, y, z, w) = (r[qx], r[qy], r[qz], r[qw]);
+            let roll = (2.0 * (w * x + y * z)).atan2(1.0 - 2.0 * (x * x + y * y));
+            let pitch = (2.0 * (w * y - z * x)).clamp(-1.0, 1.0).asin();
+            let raw = (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z));
+            let yaw = match attitude.last() {
+                Some(prev) => {
+                    let d = (raw - prev[2] + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                        - std::f64::consts::PI;
+                    prev[2] + d
+                }
+                None => raw,
+            };
+            attitude.push([roll, pitch, yaw]);
+        }
+        Log { header, rows, attitude }
+    }
+
+    fn col(&self, name: &str) -> Vec<f64> {
+        let k = self.header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+        self.rows.iter().map(|r| r[k]).collect()
+    }
+
+    fn time(&self) -> Vec<f64> {
+        self.col("t")
+    }
+
+    /// Indices of the ticks in `[t0, t1)`.
+    fn window(&self, t0: f64, t1: f64) -> Vec<usize> {
+        self.time().iter().enumerate().filter(|(_, t)| **t >= t0 && **t < t1).map(|(i, _)| i).collect()
+    }
+
+    /// Mean forward velocity (along the base's yaw) and yaw rate over `[t0, t1)`.
+    fn heading_velocity(&self, t0: f64, t1: f64) -> (f64, f64) {
+        let (vx, vy) = (self.col("base_vx"), self.col("base_vy"));
+        let w = self.window(t0, t1);
+        let forward = w.iter().map(|&i| vx[i] * self.attitude[i][2].cos() + vy[i] * self.attitude[i][2].sin());
+        let forward = forward.sum::<f64>() / w.len() as f64;
+        let t = self.time();
+        let (a, b) = (w[0], *w.last().unwrap());
+        (forward, (self.attitude[b][2] - self.attitude[a][2]) / (t[b] - t[a]))
+    }
+
+    /// Largest |pitch| and |roll| [deg] over `[t0, t1)`.
+    fn max_tilt_deg(&self, t0: f64, t1: f64) -> (f64, f64) {
+        let w = self.window(t0, t1);
+        let max = |k: usize| w.iter().map(|&i| self.attitude[i][k].abs().to_degrees()).fold(0.0, f64::max);
+        (max(1), max(0))
+    }
+}
+
+/// The drive config in process for `duration` s, its scenario replaced by
+/// `velocity` (from 1 s, ramped at 0.75 m/s²) and the `extra` settings.
+fn drive(name: &str, duration: &str, velocity: &str, extra: &[&str]) -> (Log, serde_json::Value) {
+    let dir = run_dir(name);
+    let velocity = format!("scenario.walk.velocity={velocity}");
+    let mut args = vec![
+        "--duration",
+        duration,
+        "--no-report",
+        "--set",
+        IN_PROCESS,
+        "--set",
+        &velocity,
+        "--set",
+        "scenario.walk.changes=[]",
+        "--set",
+        "scenario.height.changes=[]",
+    ];
+    args.extend(extra);
+    let out = stride_run(CONFIG, &dir, name, &args);
+    let s = summary(&dir);
+    assert!(out.status.success(), "{name}: run failed: {}\n{s}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(s["fell"], false, "{name}");
+    assert!(s["faults"].as_array().unwrap().is_empty(), "{name}: {}", s["faults"]);
+    (Log::read(&dir), s)
+}
+
+/// Target 1: 20 s standing still. After 1 s |pitch| < 3° and the base
+/// within 0.10 m of where it started; both wheels' measured normal force
+/// > 0 at every tick.
+#[test]
+fn stands_still_for_20_s() {
+    let (log, _) = drive("wheel_stand", "20", "[0.0, 0.0, 0.0]", &[]);
+    let (pitch, _) = log.max_tilt_deg(1.0, 21.0);
+    assert!(pitch < 3.0, "|pitch| up to {pitch:.2}°");
+    let (x, y) = (log.col("base_x"), log.col("base_y"));
+    let drift = log.window(1.0, 21.0).iter().map(|&i| (x[i] - x[0]).hypot(y[i] - y[0])).fold(0.0, f64::max);
+    assert!(drift < 0.10, "drift {drift:.3} m");
+    for wheel in ["left_wheel_contact", "right_wheel_contact"] {
+        let min = log.col(&format!("{wheel}_measured_fn")).into_iter().fold(f64::INFINITY, f64::min);
+        assert!(min > 0.0, "{wheel}: measured normal force down to {min} N");
+    }
+    assert!(log.time().last().unwrap() > &19.99);
+}
+
+/// Target 2: forward at 1.0 ± 0.1 m/s and backward at −0.5 ± 0.1 m/s, mean
+/// over 5 s of steady driving (after the 0.75 m/s² ramp).
+#[test]
+fn drives_forward_and_backward() {
+    for (name, v, want) in [("wheel_forward", "[1.0, 0.0, 0.0]", 1.0), ("wheel_backward", "[-0.5, 0.0, 0.0]", -0.5)] {
+        let (log, _) = drive(name, "9", v, &[]);
+        let (forward, yaw_rate) = log.heading_velocity(4.0, 9.0);
+        assert!((forward - want).abs() <= 0.1, "{name}: {forward:.3} m/s for {want}");
+        assert!(yaw_rate.abs() < 0.05, "{name}: yaw rate {yaw_rate:.3} rad/s");
+    }
+}
+
+/// Target 2: 0 → 1.0 → 0 m/s without falling, ending within 0.15 m of where a
+/// perfect stop would: the ramped command integrated (ramps of 0.75 m/s²,
+/// from 1 s and from 6 s: 0.667 m + 3.667 m + 0.667 m = 5.0 m ahead).
+#[test]
+fn stops_where_a_perfect_stop_would() {
+    let stop = "scenario.walk.changes=[{ at_s = 6.0, velocity = [0.0, 0.0, 0.0] }]";
+    let (log, _) = drive("wheel_stop", "11", "[1.0, 0.0, 0.0]", &["--set", stop]);
+    let ramp = 1.0 / 0.75;
+    let perfect = 0.5 * ramp + (6.0 - (1.0 + ramp)) + 0.5 * ramp;
+    let (x, y) = (log.col("base_x"), log.col("base_y"));
+    let n = x.len() - 1;
+    let travelled = (x[n] - x[0]).hypot(y[n] - y[0]);
+    assert!((travelled - perfect).abs() < 0.15, "stopped after {travelled:.3} m, a perfect stop after {perfect:.3} m");
+    let (forward, _) = log.heading_velocity(10.0, 11.0);
+    assert!(forward.abs() < 0.05, "still rolling at {forward:.3} m/s");
+}
+
+/// Target 3: turning in place at 1.0 rad/s ± 10 %, and at 0.5 rad/s while
+/// driving at 1.0 m/s (forward speed within 0.1 m/s, yaw rate ± 10 %).
+#[test]
+fn turns_in_place_and_while_driving() {
+    let (log, _) = drive("wheel_turn_in_place", "8", "[0.0, 0.0, 1.0]", &[]);
+    let (forward, yaw_rate) = log.heading_velocity(3.0, 8.0);
+    assert!((yaw_rate - 1.0).abs() <= 0.1, "in place: {yaw_rate:.3} rad/s");
+    assert!(forward.abs() < 0.1, "in place: drifting at {forward:.3} m/s");
+    let (log, _) = drive("wheel_turn_driving", "9", "[1.0, 0.0, 0.5]", &[]);
+    let (forward, yaw_rate) = log.heading_velocity(4.0, 9.0);
+    assert!((yaw_rate - 0.5).abs() <= 0.05, "driving: {yaw_rate:.3} rad/s");
+    assert!((forward - 1.0).abs() <= 0.1, "driving: {forward:.3} m/s");
+}
+
+/// Target 4: base height 0.75 → 0.60 → 0.75 m at ≤ 0.1 m/s (the planner's
+/// `max_height_rate`): within 2 cm of the ramped command and |pitch| < 5°
+/// throughout.
+#[test]
+fn changes_height() {
+    let heights = "scenario.height.changes=[{ at_s = 2.0, base_height = 0.60 }, { at_s = 6.0, base_height = 0.75 }]";
+    let (log, _) = drive("wheel_height", "10", "[0.0, 0.0, 0.0]", &["--set", heights]);
+    let standing = log.col("base_z")[0];
+    assert!((standing - 0.75).abs() < 0.005, "standing base height {standing}");
+    // The command ramped at 0.1 m/s from `from` at `at` to `to`.
+    let ramped = |t: f64| {
+        let step = |at: f64, from: f64, to: f64| {
+            if t < at { from } else { from + (to - from).signum() * (0.1 * (t - at)).min((to - from).abs()) }
+        };
+        if t < 6.0 { step(2.0, standing, 0.60) } else { step(6.0, 0.60, 0.75) }
+    };
+    let (t, z) = (log.time(), log.col("base_z"));
+    let worst = (0..t.len()).map(|i| (z[i] - ramped(t[i])).abs()).fold(0.0, f64::max);
+    assert!(worst < 0.02, "base height off the ramped command by up to {worst:.4} m");
+    let low = log.window(4.0, 6.0).iter().map(|&i| z[i]).sum::<f64>() / log.window(4.0, 6.0).len() as f64;
+    assert!((low - 0.60).abs() < 0.01, "crouched at {low:.3} m");
+    let (pitch, _) = log.max_tilt_deg(0.0, 10.0);
+    assert!(pitch < 5.0, "|pitch| up to {pitch:.2}°");
+}
+
+/// Target 5: a sagittal 15 N·s and a lateral 8 N·s push (0.1 s on the base),
+/// standing and at 1 m/s: no fall, and 3 s after the push upright
+/// (|pitch|, |roll| < 5°) and back to the command (forward speed within
+/// 0.1 m/s, mean over the half second before).
+#[test]
+fn recovers_from_pushes_standing_and_driving() {
+    for (velocity, want) in [("[0.0, 0.0, 0.0]", 0.0), ("[1.0, 0.0, 0.0]", 1.0)] {
+        for (direction, force) in
+            [("forward", "[150.0, 0.0, 0.0]"), ("backward", "[-150.0, 0.0, 0.0]"), ("lateral", "[0.0, 80.0, 0.0]")]
+        {
+            let name = format!("wheel_push_{direction}_at_{want}");
+            let push = format!("scenario.push=[{{ at_s = 4.0, force_n = {force}, duration_s = 0.1 }}]");
+            let (log, s) = drive(&name, "8", velocity, &["--set", &push]);
+            let impulse = s["pushes"][0]["impulse_ns"].as_f64().unwrap();
+            assert!((impulse - if direction == "lateral" { 8.0 } else { 15.0 }).abs() < 1e-9, "{name}: {impulse}");
+            let (forward, _) = log.heading_velocity(6.6, 7.1);
+            assert!((forward - want).abs() <= 0.1, "{name}: {forward:.3} m/s 3 s after the push");
+            let (pitch, roll) = log.max_tilt_deg(6.6, 7.1);
+            assert!(pitch < 5.0 && roll < 5.0, "{name}: pitch {pitch:.1}°, roll {roll:.1}° 3 s after the push");
+        }
+    }
+}
