@@ -102,3 +102,31 @@ fn the_wheel_legged_humanoid_runs_alike_on_both_backends() {
     let d = largest_difference(&zenoh.dir, &in_process.dir, &joints);
     assert!(d < 1e-9, "joint trajectories differ by up to {d}");
 }
+
+/// The wheel-legged humanoid balancing and driving (stand, then 1 m/s): the
+/// end-to-end test of its controller over zenoh with the Python bridge; the
+/// base trajectories of the two backends agree to rounding.
+#[test]
+fn the_wheel_legged_humanoid_drives_alike_on_both_backends() {
+    let extra = [
+        "--duration",
+        "6",
+        "--set",
+        "scenario.walk.velocity=[1.0, 0.0, 0.0]",
+        "--set",
+        "scenario.walk.changes=[]",
+        "--set",
+        "scenario.height.changes=[]",
+    ];
+    let [zenoh, in_process] = on_both("backends_wheel_drive", "configs/wheel_legged_humanoid_drive.toml", &extra);
+    for (backend, run) in [("zenoh", &zenoh), ("in process", &in_process)] {
+        let (header, rows) = read_csv(&run.dir.join("telemetry.csv"));
+        let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+        let last = rows.last().unwrap();
+        // 1 s standing, a 1.33 s ramp to 1 m/s: 0.67 m + 3.67 m by 6 s
+        assert!((last[col("base_x")] - 4.33).abs() < 0.1, "{backend}: base at x = {}", last[col("base_x")]);
+        assert!((last[col("base_vx")] - 1.0).abs() < 0.1, "{backend}: {} m/s", last[col("base_vx")]);
+    }
+    let d = largest_difference(&zenoh.dir, &in_process.dir, &base_columns());
+    assert!(d < 1e-9, "base trajectories differ by up to {d}");
+}

@@ -102,23 +102,38 @@ impl Observer for CountBetween {
 
 #[test]
 fn the_run_loop_with_mujoco_in_process_allocates_nothing() {
+    // Ticks 2000–3000: walking (from 1.5 s), read, update and write every tick.
+    let n = run_loop_allocations("configs/point_foot_walk.toml", 3.0, 2000, 2999);
+    assert_eq!(n, 0, "{n} allocations in 999 ticks of the run loop");
+}
+
+/// The wheel-legged humanoid's drive scenario: ticks 4000–13000 turn at
+/// 0.5 rad/s while driving, stop, crouch to 0.60 m (the LQR gain is
+/// rescheduled as ω₀ changes) and rise again.
+#[test]
+fn the_wheel_legged_drive_loop_allocates_nothing() {
+    let n = run_loop_allocations("configs/wheel_legged_humanoid_drive.toml", 13.5, 4000, 13000);
+    assert_eq!(n, 0, "{n} allocations in 9000 ticks of the wheel-legged run loop");
+}
+
+/// Allocations between ticks `from` and `to` of `config` run for `duration`
+/// s with MuJoCo in process.
+fn run_loop_allocations(config: &str, duration: f64, from: u64, to: u64) -> u64 {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner());
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
     std::env::set_current_dir(root).unwrap();
-    let loaded =
-        load_run_config(std::path::Path::new("configs/point_foot_walk.toml"), &["duration_s=3.0".into()]).unwrap();
+    let loaded = load_run_config(std::path::Path::new(config), &[format!("duration_s={duration}")]).unwrap();
     let mut controller = build_controller_with(&loaded, &static_registry()).unwrap();
     controller.start().unwrap();
     let sim = Sim::load(&controller.robot.dir, &SimConfig::from_run(&loaded.config, &controller.robot)).unwrap();
     let mut bridge = InProcessBridge::new(sim);
-    // Ticks 2000–3000: walking (from 1.5 s), read, update and write every tick.
-    let mut observer = CountBetween { from: 2000, to: 2999 };
+    let mut observer = CountBetween { from, to };
     let outcome = runner::run(&mut controller, &mut bridge, &RunnerConfig::from_run(&loaded.config), &mut observer);
     COUNTING.store(false, Ordering::SeqCst);
     let n = ALLOCATIONS.load(Ordering::SeqCst);
     let outcome = outcome.unwrap();
-    assert!(controller.faults.is_empty() && outcome.fell_at.is_none(), "faults: {:?}", controller.faults);
-    // States at 0, 1 ms, …, 3 s.
-    assert_eq!(controller.ticks, 3001);
-    assert_eq!(n, 0, "{n} allocations in 999 ticks of the run loop");
+    assert!(controller.faults.is_empty() && outcome.fell_at.is_none(), "{config}: faults: {:?}", controller.faults);
+    // States at 0, 1 ms, …, duration.
+    assert_eq!(controller.ticks, (duration * 1000.0).round() as u64 + 1, "{config}");
+    n as u64
 }

@@ -186,6 +186,7 @@ pub fn static_registry() -> StaticRegistry {
             StageEntry::of::<task_priority_ik::TaskPriorityIk>(),
             StageEntry::of::<wbic::Wbic>(),
             StageEntry::of::<joint_pd::JointPd>(),
+            StageEntry::of::<wheel_balance::WheelBalance>(),
         ],
         tasks: vec![
             TaskEntry::of::<wbc_tasks::ContactTask>(),
@@ -193,6 +194,8 @@ pub fn static_registry() -> StaticRegistry {
             TaskEntry::of::<wbc_tasks::BodyOrientationTask>(),
             TaskEntry::of::<wbc_tasks::ComTask>(),
             TaskEntry::of::<wbc_tasks::JointPostureTask>(),
+            TaskEntry::of::<wbc_tasks::RollingContactTask>(),
+            TaskEntry::of::<wbc_tasks::WheelDriveTask>(),
         ],
     }
 }
