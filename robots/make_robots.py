@@ -228,6 +228,25 @@ def wheel_legged_humanoid():
     return b, standing, contacts
 
 
+# The wheels' contact with the floor, as an explicit MuJoCo <pair> (docs/wheel_contact.md, where the
+# slip speeds behind these choices are measured): condim 3, a point contact like stride's model (no
+# torsional friction resisting turns); normal solref/solimp MuJoCo's defaults (about 1 mm of tyre
+# deflection under the robot's weight); solreffriction 0.002 s = 2 timesteps, the shortest MuJoCo
+# allows: MuJoCo's friction rows relax the material point's velocity at the contact towards zero
+# with that time constant and ignore the moving contact's drift, so in a turn the wheel creeps
+# sideways at (centripetal acceleration) x (time constant) x 0.95 / 2: 11 mm/s at the default 0.02 s,
+# 1.1 mm/s at 0.002 s (0.75 m/s, 1.5 rad/s).
+WHEEL_FLOOR_PAIR = dict(condim="3", friction="1.0 1.0 0.005 0.0001 0.0001", solref="0.02 1",
+                        solreffriction="0.002 1", solimp="0.9 0.95 0.001 0.5 2")
+
+
+def mjcf_options(name):
+    """Per-robot keyword arguments of urdf_to_mjcf.convert (main() and the scene test use these)."""
+    if name == "wheel_legged_humanoid":
+        return dict(floor_pairs={f"{s}_wheel_collision": WHEEL_FLOOR_PAIR for s in ("left", "right")})
+    return {}
+
+
 # ---------------------------------------------------------------------------
 
 
@@ -310,7 +329,8 @@ def main():
         h, com, feet_x, mass = standing_height(urdf, standing, contacts)
         h = round(h, 6)  # written to robot.toml with 6 decimals; use the same value in the scene
         write_toml(os.path.join(d, "robot.toml"), name, b, standing, contacts, h, note)
-        convert(urdf, os.path.join(d, "scene.xml"), base_pos=(0.0, 0.0, h), key_joints=standing)
+        convert(urdf, os.path.join(d, "scene.xml"), base_pos=(0.0, 0.0, h), key_joints=standing,
+                **mjcf_options(name))
         print(f"{name}: mass {mass:.3f} kg, {len(b.joints)} actuated joints, base_height {h:.6f} m, "
               f"CoM {np.round(com, 4)}, contact x {np.round(feet_x, 4)}")
 

@@ -14,7 +14,10 @@ exactly:
   round-off;
 * armature, damping and friction loss are 0 (stated explicitly);
 * one <motor> per actuated joint, named after it, ctrlrange = forcerange = the
-  URDF effort limit.
+  URDF effort limit;
+* optionally (`floor_pairs`, per robot) an explicit <contact><pair> of named
+  collision geoms with the floor, to give them contact settings of their own
+  (the wheels' friction reference, docs/wheel_contact.md).
 
 Usage (normally called by make_robots.py):
     python urdf_to_mjcf.py robot.urdf scene.xml
@@ -206,7 +209,13 @@ def geom_xml(kind, t, prm, R, p, gname):
 
 
 def convert(urdf_path: str, out_path: str, *, base_pos=(0.0, 0.0, 1.0), key_joints: dict | None = None,
-            floor_friction: float = 1.0) -> None:
+            floor_friction: float = 1.0, floor_pairs: dict[str, dict[str, str]] | None = None) -> None:
+    """Write the MJCF scene of `urdf_path` to `out_path`.
+
+    floor_pairs: collision geom name -> attributes of an explicit <pair> of that geom with the floor
+    (MuJoCo then takes that contact's condim, friction, solref, solreffriction, solimp from the pair,
+    and skips the contype/conaffinity contact of the same two geoms).
+    """
     name, links, joints, root = parse_urdf(urdf_path)
     links, mjoints = merge_fixed(links, joints, root)
     by_parent = {}
@@ -277,6 +286,17 @@ def convert(urdf_path: str, out_path: str, *, base_pos=(0.0, 0.0, 1.0), key_join
             emit_body(b, j["child"], j["R"], j["p"], j)
 
     emit_body(wb, root, np.eye(3), np.array(base_pos, dtype=float), None)
+
+    if floor_pairs:
+        collision_geoms = {g[5] for L in links.values() for g in L.geoms if g[0] == "collision" and g[5]}
+        contact = ET.SubElement(m, "contact")
+        contact.append(ET.Comment(
+            " explicit floor pairs: these contacts take their settings from here, not from the geoms "
+            "(see docs/wheel_contact.md) "))
+        for gname, attrs in floor_pairs.items():
+            if gname not in collision_geoms:
+                raise ValueError(f"floor_pairs: no collision geom named {gname!r}")
+            ET.SubElement(contact, "pair", {"name": f"floor_{gname}", "geom1": "floor", "geom2": gname, **attrs})
 
     act = ET.SubElement(m, "actuator")
     for j in _tree_order(root, by_parent):

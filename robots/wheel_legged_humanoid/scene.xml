@@ -114,6 +114,11 @@
       </body>
     </body>
   </worldbody>
+  <contact>
+    <!-- explicit floor pairs: these contacts take their settings from here, not from the geoms (see docs/wheel_contact.md) -->
+    <pair name="floor_left_wheel_collision" geom1="floor" geom2="left_wheel_collision" condim="3" friction="1.0 1.0 0.005 0.0001 0.0001" solref="0.02 1" solreffriction="0.002 1" solimp="0.9 0.95 0.001 0.5 2" />
+    <pair name="floor_right_wheel_collision" geom1="floor" geom2="right_wheel_collision" condim="3" friction="1.0 1.0 0.005 0.0001 0.0001" solref="0.02 1" solreffriction="0.002 1" solimp="0.9 0.95 0.001 0.5 2" />
+  </contact>
   <actuator>
     <motor name="left_hip_abduction" joint="left_hip_abduction" ctrlrange="-80.0 80.0" forcerange="-80.0 80.0" />
     <motor name="left_hip_flexion" joint="left_hip_flexion" ctrlrange="-80.0 80.0" forcerange="-80.0 80.0" />

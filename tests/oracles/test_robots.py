@@ -317,6 +317,12 @@ def test_robot_toml_consistent(name):
             else:
                 assert geom.type[0] == mujoco.mjtGeom.mjGEOM_CYLINDER
             assert geom.size[0] == pytest.approx(c["radius"])
+            # its contact with the floor is a point contact like stride's (a force, no torsional or
+            # rolling friction): condim 3, from the explicit floor pair if the scene has one
+            pairs = [i for i in range(r.mjm.npair) if geom.id in (r.mjm.pair_geom1[i], r.mjm.pair_geom2[i])]
+            assert len(pairs) <= 1
+            dim = r.mjm.pair_dim[pairs[0]] if pairs else max(geom.condim[0], r.mjm.geom("floor").condim[0])
+            assert dim == 3, c["name"]
 
 
 # --- standing posture -------------------------------------------------------------
@@ -506,12 +512,13 @@ def test_fixture_rolling_contact_point_kinematics(name):
 def test_scene_is_generated_from_urdf(name, tmp_path):
     """scene.xml is exactly what robots/urdf_to_mjcf.py makes of robot.urdf (edit the generator, not the scene)."""
     sys.path.insert(0, os.path.join(gen_fixtures.REPO, "robots"))
+    from make_robots import mjcf_options
     from urdf_to_mjcf import convert
 
     r = robot(name)
     out = tmp_path / "scene.xml"
     convert(r.urdf, str(out), base_pos=(0.0, 0.0, r.cfg["standing"]["base_height"]),
-            key_joints=r.cfg["standing"]["joints"])
+            key_joints=r.cfg["standing"]["joints"], **mjcf_options(name))
     # Structure exactly, numbers to 1e-12 relative: the generator's last digits depend on the
     # CPU's BLAS kernels (see xml_compare.py for the tolerance's reasons).
     diff = xml_compare.differences(out.read_text(), open(r.scene).read())
