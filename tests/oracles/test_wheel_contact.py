@@ -76,6 +76,7 @@ def test_contact_acceleration_matches_mujoco(phase):
     command = command_of(target)
     rig = wheel_rig.WheelRig()
     d = rig.d
+    worst, old_drift_miss = 0.0, []
     for s in range(SAMPLES):
         rig.run(command, t0 + s * SPACING)
         rig.drive(*command(d.time))
@@ -109,10 +110,12 @@ def test_contact_acceleration_matches_mujoco(phase):
             a_stride = J[0:3] @ a + jdot_v[0:3]
             err = np.linalg.norm(a_stride - a_mujoco)
             assert err < TOL_ACC, f"{at}: stride {a_stride}, MuJoCo {a_mujoco} (|error| {err:.4f} m/s²)"
+            worst = max(worst, err)
+            old_drift_miss.append(np.linalg.norm(acc_material - a_mujoco))
             if phase == "at rest":
                 continue
             # the old drift, the material point's classical acceleration, is off by far more
-            assert np.linalg.norm(acc_material - a_mujoco) > 10 * TOL_ACC, at
+            assert old_drift_miss[-1] > 10 * TOL_ACC, at
             if phase.startswith("rolling"):
                 # ... and it is v²/r towards the axle (MuJoCo's rolling radius |c − p| is r less half
                 # the 1.05 mm penetration, 0.44 % short: hence 1 %)
@@ -122,6 +125,8 @@ def test_contact_acceleration_matches_mujoco(phase):
                 assert centripetal > (2.0 if "0.5" in phase else 8.0)
                 np.testing.assert_allclose(acc_material, centripetal * towards_axle, atol=0.01 * centripetal,
                                            err_msg=at)
+    print(f"\n{phase}: |stride - MuJoCo| <= {worst:.1e} m/s²; the material point's acceleration misses "
+          f"MuJoCo's by {min(old_drift_miss):.3f} .. {max(old_drift_miss):.3f} m/s²")
 
 
 # The scene's settings (condim 3 sphere, explicit floor pair with solreffriction 0.002 s): slip-speed
