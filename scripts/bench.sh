@@ -25,7 +25,7 @@ if [ "$what" = all ] || [ "$what" = roundtrip ]; then
 fi
 if [ "$what" = all ] || [ "$what" = loop ] || [ "$what" = tick ]; then
   echo "== lockstep loop, both backends, and tick latency per stage: stride run, 10 s simulated"
-  for config in configs/point_foot_fixed_base.toml configs/point_foot_walk.toml; do
+  for config in configs/point_foot_fixed_base.toml configs/point_foot_walk.toml configs/wheel_legged_humanoid_drive.toml; do
     outs=()
     for kind in mujoco mujoco_inprocess; do
       out="bench-out/run-$(basename "$config" .toml)-$kind"

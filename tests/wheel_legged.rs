@@ -116,8 +116,10 @@ fn stands_still_for_20_s() {
     let (x, y) = (log.col("base_x"), log.col("base_y"));
     let drift = log.window(1.0, 21.0).iter().map(|&i| (x[i] - x[0]).hypot(y[i] - y[0])).fold(0.0, f64::max);
     assert!(drift < 0.10, "drift {drift:.3} m");
+    eprintln!("stand: |pitch| ≤ {pitch:.3}°, drift {drift:.4} m");
     for wheel in ["left_wheel_contact", "right_wheel_contact"] {
         let min = log.col(&format!("{wheel}_measured_fn")).into_iter().fold(f64::INFINITY, f64::min);
+        eprintln!("stand: {wheel} measured normal force ≥ {min:.1} N");
         assert!(min > 0.0, "{wheel}: measured normal force down to {min} N");
     }
     assert!(log.time().last().unwrap() > &19.99);
@@ -130,6 +132,7 @@ fn drives_forward_and_backward() {
     for (name, v, want) in [("wheel_forward", "[1.0, 0.0, 0.0]", 1.0), ("wheel_backward", "[-0.5, 0.0, 0.0]", -0.5)] {
         let (log, _) = drive(name, "9", v, &[]);
         let (forward, yaw_rate) = log.heading_velocity(4.0, 9.0);
+        eprintln!("{name}: {forward:.3} m/s for {want}, yaw rate {yaw_rate:.4} rad/s");
         assert!((forward - want).abs() <= 0.1, "{name}: {forward:.3} m/s for {want}");
         assert!(yaw_rate.abs() < 0.05, "{name}: yaw rate {yaw_rate:.3} rad/s");
     }
@@ -147,6 +150,7 @@ fn stops_where_a_perfect_stop_would() {
     let (x, y) = (log.col("base_x"), log.col("base_y"));
     let n = x.len() - 1;
     let travelled = (x[n] - x[0]).hypot(y[n] - y[0]);
+    eprintln!("stop: travelled {travelled:.3} m, a perfect stop {perfect:.3} m");
     assert!((travelled - perfect).abs() < 0.15, "stopped after {travelled:.3} m, a perfect stop after {perfect:.3} m");
     let (forward, _) = log.heading_velocity(10.0, 11.0);
     assert!(forward.abs() < 0.05, "still rolling at {forward:.3} m/s");
@@ -158,10 +162,12 @@ fn stops_where_a_perfect_stop_would() {
 fn turns_in_place_and_while_driving() {
     let (log, _) = drive("wheel_turn_in_place", "8", "[0.0, 0.0, 1.0]", &[]);
     let (forward, yaw_rate) = log.heading_velocity(3.0, 8.0);
+    eprintln!("turn in place: {yaw_rate:.3} rad/s for 1.0, forward {forward:.3} m/s");
     assert!((yaw_rate - 1.0).abs() <= 0.1, "in place: {yaw_rate:.3} rad/s");
     assert!(forward.abs() < 0.1, "in place: drifting at {forward:.3} m/s");
     let (log, _) = drive("wheel_turn_driving", "9", "[1.0, 0.0, 0.5]", &[]);
     let (forward, yaw_rate) = log.heading_velocity(4.0, 9.0);
+    eprintln!("turn driving: {yaw_rate:.3} rad/s for 0.5, forward {forward:.3} m/s for 1.0");
     assert!((yaw_rate - 0.5).abs() <= 0.05, "driving: {yaw_rate:.3} rad/s");
     assert!((forward - 1.0).abs() <= 0.1, "driving: {forward:.3} m/s");
 }
@@ -188,6 +194,7 @@ fn changes_height() {
     let low = log.window(4.0, 6.0).iter().map(|&i| z[i]).sum::<f64>() / log.window(4.0, 6.0).len() as f64;
     assert!((low - 0.60).abs() < 0.01, "crouched at {low:.3} m");
     let (pitch, _) = log.max_tilt_deg(0.0, 10.0);
+    eprintln!("height: off the ramped command by ≤ {worst:.4} m, crouched at {low:.4} m, |pitch| ≤ {pitch:.2}°");
     assert!(pitch < 5.0, "|pitch| up to {pitch:.2}°");
 }
 
@@ -209,6 +216,10 @@ fn recovers_from_pushes_standing_and_driving() {
             let (forward, _) = log.heading_velocity(6.6, 7.1);
             assert!((forward - want).abs() <= 0.1, "{name}: {forward:.3} m/s 3 s after the push");
             let (pitch, roll) = log.max_tilt_deg(6.6, 7.1);
+            let (worst_pitch, worst_roll) = log.max_tilt_deg(4.0, 8.0);
+            eprintln!(
+                "{name}: {forward:.3} m/s 3 s after (command {want}); |pitch|, |roll| ≤ {worst_pitch:.1}°, {worst_roll:.1}° after the push"
+            );
             assert!(pitch < 5.0 && roll < 5.0, "{name}: pitch {pitch:.1}°, roll {roll:.1}° 3 s after the push");
         }
     }
