@@ -1,4 +1,5 @@
-"""tools/report.py on synthetic run folders: a walking run with pushes and a fixed-base run.
+"""tools/report.py on synthetic run folders: a walking run with pushes, a fixed-base run, and a
+wheeled run (the wheel-legged humanoid driving, turning, crouching) with known numbers.
 
     .venv/bin/python -m pytest -q tests/oracles/test_report.py
 """
@@ -6,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 
@@ -20,7 +22,11 @@ import report  # noqa: E402
 JOINTS = ["left_hip_abduction", "left_hip_flexion", "left_knee", "right_hip_abduction", "right_hip_flexion", "right_knee"]
 CONTACTS = ["left_foot", "right_foot"]
 WALK_STAGES = ["dynamics", "planner", "swing", "balance", "kinematic_wbc", "dynamic_wbc"]
-FIGURES = ["top_view.png", "velocity.png", "step_timing.png", "contact_forces.png", "latency.png"]
+FIGURES = ["top_view.png", "velocity.png", "pitch_height.png", "wheels.png", "step_timing.png", "contact_forces.png",
+           "normal_forces.png", "latency.png"]
+# the biped's telemetry here predates `<contact>_measured_fn`; it has no wheels
+BIPED_FIGURES = ["top_view.png", "velocity.png", "pitch_height.png", "step_timing.png", "contact_forces.png",
+                 "latency.png"]
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -161,12 +167,15 @@ def test_walking_run_makes_every_figure(tmp_path):
     # 20k rows, a 20 s run at 1 kHz; no wall-clock limit here (the machine is shared)
     d = write_walk_run(str(tmp_path / "walk"), n=20000)
     made, skipped = report.report(d)
-    assert made == FIGURES and skipped == []
-    for f in FIGURES:
+    assert made == BIPED_FIGURES
+    assert dict(skipped).keys() == {"wheels.png", "normal_forces.png"}, skipped
+    assert "no wheel joints" in dict(skipped)["wheels.png"] and "measured_fn" in dict(skipped)["normal_forces.png"]
+    for f in BIPED_FIGURES:
         assert_png(os.path.join(d, "report", f))
     index = open(os.path.join(d, "report", "index.md")).read()
-    for f in FIGURES:
+    for f in BIPED_FIGURES:
         assert f"]({f})" in index
+    assert "Top view: CoM, DCM, footsteps" in index  # a stepping robot keeps the footstep view
     assert "FELL" in index and "| 6.00 |" in index and "**no**" in index  # fall + unrecovered push listed
     # The walk line reports the summary's heading-frame figures, and the world-frame mean by that name.
     assert "forward 0.450 m/s, sideways 0.000 m/s, yaw rate 0.000 rad/s" in index, index
@@ -194,8 +203,261 @@ def test_cli_several_runs_and_no_summary_walk_section(tmp_path):
     b = write_fixed_base_run(str(tmp_path / "b"), n=500)
     r = subprocess.run([sys.executable, SCRIPT, a, b], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    for f in FIGURES:
+    for f in BIPED_FIGURES:
         assert_png(os.path.join(a, "report", f))
     assert_png(os.path.join(b, "report", "latency.png"))
     assert "skipped top_view.png" in r.stdout
 
+
+
+# --------------------------------------------------------------------------- a wheeled run
+
+WHEEL_CONTACTS = ["left_wheel_contact", "right_wheel_contact"]
+WHEEL_STAGES = ["dynamics", "planner", "balance", "kinematic_wbc", "dynamic_wbc"]
+HALF_TRACK, RADIUS = 0.165, 0.12  # robots/wheel_legged_humanoid: wheel contacts at y = ±0.165 m, r = 0.12 m
+
+
+def lag(u, dt, tau):
+    """First-order lag of the step signal u (starting at u[0])."""
+    y = np.empty_like(u)
+    y[0] = u[0]
+    a = dt / (tau + dt)
+    for k in range(1, len(u)):
+        y[k] = y[k - 1] + a * (u[k] - y[k - 1])
+    return y
+
+
+def quat_zyx(yaw, pitch, roll):
+    cy, sy, cp, sp, cr, sr = (f(a / 2) for a in (yaw, pitch, roll) for f in (np.cos, np.sin))
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy)
+
+
+def write_wheel_run(d, n=14000, robot="wheel_legged_humanoid", wheel_joints=("left_wheel", "right_wheel"),
+                    extra_joints=(), drive=True):
+    """A fake wheel-legged robot. Stands until 1 s; drives at 1 m/s (1–5 s), turns at 0.5 rad/s while
+    driving (5–9 s), stops (9–14 s), crouching to 0.60 m at 10 s and rising to 0.75 m at 12 s.
+    It follows the commands through 0.2 s lags: forward velocity 0.98 × the command + 0.01 m/s,
+    yaw rate 0.9 × the command; the height through a 0.1 s lag, 3 mm high while crouched. Pitch
+    1.5° × sin, roll 0.4° × sin; wheel torque 2 N·m × sin; measured normal force = desired + 1 N,
+    except 27 N over the first 50 ms (the simulation settling). One push at 3 s.
+    drive=False: the commands and every motion are zero (a robot standing still)."""
+    dt = 1e-3
+    joints = ["left_hip_flexion", "left_knee", wheel_joints[0], "right_hip_flexion", "right_knee", wheel_joints[1],
+              *extra_joints]
+    h = ["t", "tick", "tick_us"] + [f"{s}_us" for s in WHEEL_STAGES]
+    h += ["safe_mode", "faults", "phase", "cmd_vx", "cmd_vy", "cmd_yaw_rate", "cmd_base_height"]
+    h += [f"base_{a}" for a in ("x", "y", "z", "qx", "qy", "qz", "qw", "vx", "vy", "vz", "wx", "wy", "wz")]
+    for p in ("q", "v", "tau"):
+        h += [f"{p}_{j}" for j in joints]
+    for p in ("com", "vcom", "dcm"):
+        h += [f"{p}_{a}" for a in "xyz"]
+    h += ["steps", "step_duration"]
+    for c in WHEEL_CONTACTS:
+        h += [f"{c}_stance"] + [f"{c}_{k}_{a}" for k in ("target", "force", "pos", "ref") for a in "xyz"]
+        h += [f"{c}_measured_fn"]
+    A = np.zeros((n, len(h)))
+    col = {name: i for i, name in enumerate(h)}
+    rng = np.random.default_rng(2)
+    t = np.arange(n) * dt
+    A[:, col["t"]], A[:, col["tick"]] = t, np.arange(n)
+    for s in WHEEL_STAGES:
+        A[:, col[f"{s}_us"]] = rng.lognormal(np.log(8), 0.4, n)
+    A[:, col["tick_us"]] = sum(A[:, col[f"{s}_us"]] for s in WHEEL_STAGES) + 3
+    A[:, col["phase"]] = np.where(t < 1.0, 0, 2)
+    on = 1.0 if drive else 0.0
+    cmd_vx = on * np.where((t >= 1.0) & (t < 9.0), 1.0, 0.0)
+    cmd_wz = on * np.where((t >= 5.0) & (t < 9.0), 0.5, 0.0)
+    cmd_h = np.where(t < 10.0, np.nan, np.where(t < 12.0, 0.60, 0.75)) if drive else np.full(n, np.nan)
+    A[:, col["cmd_vx"]], A[:, col["cmd_yaw_rate"]], A[:, col["cmd_base_height"]] = cmd_vx, cmd_wz, cmd_h
+    v = 0.98 * lag(cmd_vx, dt, 0.2) + 0.01 * on
+    wz = 0.9 * lag(cmd_wz, dt, 0.2)
+    yaw = np.concatenate([[0.0], np.cumsum(wz[:-1] * dt)])
+    vxw, vyw = v * np.cos(yaw), v * np.sin(yaw)
+    x = np.concatenate([[0.0], np.cumsum(vxw[:-1] * dt)])
+    y = np.concatenate([[0.0], np.cumsum(vyw[:-1] * dt)])
+    href = np.where(np.isfinite(cmd_h), cmd_h, 0.75)
+    z = lag(href, dt, 0.1) + np.where(t >= 10.0, 0.003 * (cmd_h == 0.60), 0.0)
+    pitch = on * np.radians(1.5) * np.sin(2 * np.pi * 0.5 * t) * (t > 1.0)
+    roll = on * np.radians(0.4) * np.sin(2 * np.pi * 0.3 * t) * (t > 1.0)
+    qx, qy, qz, qw = quat_zyx(yaw, pitch, roll)
+    for k, val in {"base_x": x, "base_y": y, "base_z": z, "base_qx": qx, "base_qy": qy, "base_qz": qz,
+                   "base_qw": qw, "base_vx": vxw, "base_vy": vyw, "base_wz": wz,
+                   "com_x": x, "com_y": y, "com_z": z - 0.1, "vcom_x": vxw, "vcom_y": vyw}.items():
+        A[:, col[k]] = val
+    # (base_wz is the base-frame rate; with pitch and roll small it is the yaw rate to 1e-3)
+    for c, side, jw in (("left_wheel_contact", 1.0, wheel_joints[0]), ("right_wheel_contact", -1.0, wheel_joints[1])):
+        A[:, col[f"{c}_stance"]] = 1
+        A[:, col[f"{c}_pos_x"]] = x - side * HALF_TRACK * np.sin(yaw)
+        A[:, col[f"{c}_pos_y"]] = y + side * HALF_TRACK * np.cos(yaw)
+        fz = 158.0 + side * 20.0 * np.sin(0.5 * t)
+        A[:, col[f"{c}_force_z"]] = fz
+        A[:, col[f"{c}_force_x"]] = 5.0 * np.sin(t)
+        A[:, col[f"{c}_measured_fn"]] = np.where(t < 0.05, 27.0, fz + 1.0)
+        A[:, col[f"v_{jw}"]] = (v - wz * side * HALF_TRACK) / RADIUS
+        A[:, col[f"q_{jw}"]] = np.cumsum(A[:, col[f"v_{jw}"]]) * dt
+        A[:, col[f"tau_{jw}"]] = on * 2.0 * np.sin(2 * np.pi * 0.25 * t + (0 if side > 0 else 0.3))
+    os.makedirs(d, exist_ok=True)
+    np.savetxt(os.path.join(d, "telemetry.csv"), A, delimiter=",", header=",".join(h), comments="", fmt="%.9g")
+    with open(os.path.join(d, "config.toml"), "w") as f:
+        f.write(f'duration_s = 14.0\nrate_hz = 1000.0\nrobot = "{robot}"\n\n[safety]\nmax_tilt = 0.6\n'
+                'min_base_height = 0.45\n\n[[stages]]\nplugin = "wheel_balance"\nstage = "planner"\n\n'
+                '[[stages]]\nplugin = "centroidal_balance"\nstage = "balance"\n\n[stages.params]\nmu = 0.6\n')
+    summary = {
+        "bridge": {"control_dt": dt, "fixed_base": False, "kind": "mujoco_inprocess", "mode": "lockstep"},
+        "config": "configs/fake_drive.toml", "robot": os.path.basename(robot), "duration_s": float(t[-1]),
+        "ticks": n, "rate_hz": 1000.0, "overruns": 0, "telemetry_dropped": 0, "safe_mode": False,
+        "clamped_torques": 0, "qp_failures": {"balance": 0.0}, "fell": False, "fall_time_s": None, "faults": [],
+        "phases": [{"name": "stand", "start_s": 0.0, "end_s": 0.999},
+                   {"name": "walk", "start_s": 1.0, "end_s": float(t[-1])}],
+        "pushes": ([{"at_s": 3.0, "force_n": [100.0, 0.0, 0.0], "duration_s": 0.1, "impulse_ns": 10.0,
+                     "recovered": True}] if drive else []),
+        "stages": stage_stats(WHEEL_STAGES, rng), "tick_us": {"p50": 50.0, "p99": 120.0, "max": 400.0},
+        "walk": {"steps": 0, "forward_velocity": 0.3, "sideways_velocity": 0.0, "yaw_rate": 0.1,
+                 "mean_velocity_world": [0.1, 0.2], "lateral_drift_m": 1.5, "window_s": [4.0, float(t[-1])],
+                 "step_duration_s": None, "step_durations": []},
+    }
+    json.dump(summary, open(os.path.join(d, "summary.json"), "w"), indent=2)
+    return d
+
+
+WHEEL_FIGURES = ["top_view.png", "velocity.png", "pitch_height.png", "wheels.png", "contact_forces.png",
+                 "normal_forces.png", "latency.png"]
+
+
+def table_rows(index: str, first_cell: str) -> list[list[str]]:
+    """The cells of the markdown table rows whose first cell matches the regex `first_cell`."""
+    out = []
+    for line in index.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if line.startswith("|") and re.fullmatch(first_cell, cells[0]):
+            out.append(cells)
+    return out
+
+
+def number_after(text: str, pattern: str) -> list[float]:
+    m = re.search(pattern, text)
+    assert m, f"{pattern!r} not in index.md:\n{text}"
+    return [float(g) for g in m.groups()]
+
+
+def test_wheeled_run_figures_and_numbers(tmp_path):
+    d = write_wheel_run(str(tmp_path / "drive"))
+    made, skipped = report.report(d)
+    assert made == WHEEL_FIGURES, made
+    assert [f for f, _ in skipped] == ["step_timing.png"]
+    assert "wheel" in skipped[0][1] and "stance never changes" in skipped[0][1]
+    for f in WHEEL_FIGURES:
+        assert_png(os.path.join(d, "report", f))
+    assert not os.path.exists(os.path.join(d, "report", "step_timing.png"))
+    index = open(os.path.join(d, "report", "index.md")).read()
+    for f in WHEEL_FIGURES:
+        assert f"]({f})" in index
+    assert "- `step_timing.png`: no steps taken (a wheeled robot" in index
+    # the top view is the path view, the wheels come from robot.toml with their radius
+    assert "Top view: base path, wheel tracks, commanded path" in index
+    assert re.search(r"wheels: `left_wheel` \(left_wheel_contact, r = 0\.12 m\), `right_wheel` .*robot\.toml",
+                     index), index
+    assert "driving, no steps; summary.json `walk` (window 4.00–14.00 s)" in index
+
+    # velocity: steady windows = second half of each constant-command stretch
+    rows = {r[0]: r for r in table_rows(index, r"\d+\.\d\d–\d+\.\d\d")}
+    win = {k: v for k, v in rows.items() if len(v) == 7}
+    assert set(win) == {"0.50–1.00", "3.00–5.00", "7.00–9.00", "11.50–14.00"}, win
+    cells = lambda k: [float(x) for x in win[k][1:]]  # noqa: E731
+    cvx, vx, evx, cwz, wz, ewz = cells("3.00–5.00")
+    assert cvx == 1.0 and abs(vx - 0.99) < 0.003 and abs(evx + 0.01) < 0.003 and cwz == 0.0 and abs(wz) < 0.002
+    cvx, vx, evx, cwz, wz, ewz = cells("7.00–9.00")
+    assert cvx == 1.0 and abs(vx - 0.99) < 0.003 and cwz == 0.5 and abs(wz - 0.45) < 0.003 and abs(ewz + 0.05) < 0.003
+    cvx, vx, evx, cwz, wz, ewz = cells("11.50–14.00")
+    assert cvx == 0.0 and abs(vx - 0.01) < 0.003 and abs(wz) < 0.002
+    # attitude
+    p, tp, r, tr = number_after(index, r"max \|pitch\| ([\d.]+)° \(at ([\d.]+) s\), "
+                                       r"max \|roll\| ([\d.]+)° \(at ([\d.]+) s\)")
+    assert abs(p - 1.5) < 0.02 and abs(r - 0.4) < 0.02
+    assert abs(np.sin(2 * np.pi * 0.5 * tp)) > 0.999
+    # base height vs command: 0.60 m from 10 s (3 mm high, settles in ~0.31 s), 0.75 m from 12 s
+    hrows = table_rows(index, r"1[02]\.00")
+    assert len(hrows) == 2, index
+    t_set, cmd, settle, window, zmean, err, maxerr = hrows[0]
+    assert cmd == "0.600" and window == "11.00–12.00"
+    assert abs(float(err) - 0.003) < 0.0005 and abs(float(settle) - 0.31) < 0.03
+    t_set, cmd, settle, window, zmean, err, maxerr = hrows[1]
+    assert cmd == "0.750" and window == "13.00–14.00"
+    assert abs(float(err)) < 0.0005 and abs(float(settle) - 0.27) < 0.03
+    # commanded path: 4 m straight, then a 2 m-radius arc through 2 rad, then standing
+    cx, cy = number_after(index, r"the command at \((-?[\d.]+), (-?[\d.]+)\) m")
+    assert abs(cx - (4 + 2 * np.sin(2))) < 0.01 and abs(cy - 2 * (1 - np.cos(2))) < 0.01, (cx, cy)
+    bx, by = number_after(index, r"the base is at \((-?[\d.]+), (-?[\d.]+)\) m")
+    run = report.Run(d)
+    assert abs(bx - run.cols["base_x"][-1]) < 1e-3 and abs(by - run.cols["base_y"][-1]) < 1e-3
+    (dh,) = number_after(index, r"apart, heading ([+-][\d.]+)°")
+    assert abs(dh - np.degrees(0.9 * 2.0 - 2.0)) < 0.2  # turned 0.9 × 2 rad
+    # wheels and normal forces
+    (tmax,) = number_after(index, r"wheel `left_wheel`: max \|speed\| [\d.]+ rad/s \(limit 40\), "
+                                  r"max \|torque\| ([\d.]+) N·m \(limit 40\)")
+    assert abs(tmax - 2.0) < 0.01
+    fmin, tmin, fset = number_after(index, r"`left_wheel_contact` measured normal force in stance: min ([\d.]+) N "
+                                           r"\(at ([\d.]+) s\), after the first 0.1 s min ([\d.]+) N")
+    assert fmin == 27.0 and tmin == 0.0 and abs(fset - 139.0) < 0.05
+
+
+def test_commanded_path_integrates_the_command(tmp_path):
+    run = report.Run(write_wheel_run(str(tmp_path / "drive")))
+    x, y, psi = report.commanded_path(run)
+    t = run.t
+    i5, i9 = np.searchsorted(t, 5.0), np.searchsorted(t, 9.0)
+    assert abs(x[i5] - 4.0) < 2e-3 and abs(y[i5]) < 1e-9 and abs(psi[i5]) < 1e-9
+    assert abs(psi[i9] - 2.0) < 2e-3 and abs(psi[-1] - 2.0) < 2e-3
+    assert abs(x[-1] - x[i9]) < 2e-3 and abs(y[-1] - y[i9]) < 2e-3  # stands after 9 s
+    assert abs(np.hypot(x[i5:i9] - 4.0, y[i5:i9] - 2.0).max() - 2.0) < 2e-3  # the turn is a 2 m circle
+    assert abs(np.hypot(x[i5:i9] - 4.0, y[i5:i9] - 2.0).min() - 2.0) < 2e-3
+
+
+def write_robot(dirpath):
+    """A robot whose wheel joints are not named `*_wheel` and whose `*_wheel` joint is not a wheel:
+    only robot.toml + URDF can tell."""
+    os.makedirs(dirpath, exist_ok=True)
+    contacts = "".join(f'[[contacts]]\nname = "{c}"\nkind = "wheel"\nframe = "rim_{s}"\nradius = 0.12\n'
+                       'axis = [0.0, 1.0, 0.0]\n\n' for c, s in zip(WHEEL_CONTACTS, "lr"))
+    with open(os.path.join(dirpath, "robot.toml"), "w") as f:
+        f.write('[robot]\nname = "odd"\nurdf = "robot.urdf"\n\n' + contacts
+                + "[joints.drive_l]\ntorque_limit = 3.0\nvelocity_limit = 40.0\n")
+    joints = "".join(f'<joint name="{j}" type="{ty}"><parent link="shank_{s}"/><child link="{ch}"/></joint>'
+                     for j, ty, s, ch in (("drive_l", "continuous", "l", "rim_l"),
+                                          ("drive_r", "continuous", "r", "rim_r"),
+                                          ("decor_wheel", "revolute", "l", "decor")))
+    with open(os.path.join(dirpath, "robot.urdf"), "w") as f:
+        f.write(f'<robot name="odd"><link name="base"><inertial><mass value="30.0"/></inertial></link>{joints}</robot>')
+
+
+def test_wheel_joints_come_from_robot_toml_before_names(tmp_path):
+    rdir = str(tmp_path / "robots" / "odd")
+    write_robot(rdir)
+    d = write_wheel_run(str(tmp_path / "odd_run"), n=4000, robot=rdir, wheel_joints=("drive_l", "drive_r"),
+                        extra_joints=("decor_wheel",))
+    run = report.Run(d)
+    assert [(w.joint, w.contact, w.radius) for w in run.wheels] == [
+        ("drive_l", "left_wheel_contact", 0.12), ("drive_r", "right_wheel_contact", 0.12)]
+    assert run.wheels[0].torque_limit == 3.0 and run.wheels[1].torque_limit is None
+    made, skipped = report.report(d)
+    assert "wheels.png" in made and "top_view.png" in made
+    index = open(os.path.join(d, "report", "index.md")).read()
+    assert "`drive_l` (left_wheel_contact, r = 0.12 m)" in index and "decor_wheel" not in index
+    assert re.search(r"wheel `drive_l`: .* max \|torque\| 2\.00 N·m \(limit 3\)", index), index
+
+
+def test_wheel_joints_fall_back_to_names_and_a_still_robot_skips_the_top_view(tmp_path):
+    d = write_wheel_run(str(tmp_path / "still"), n=3000, robot="no_such_robot", drive=False)
+    run = report.Run(d)
+    assert run.robot_def is None
+    assert [(w.joint, w.contact, w.radius) for w in run.wheels] == [
+        ("left_wheel", "left_wheel_contact", None), ("right_wheel", "right_wheel_contact", None)]
+    made, skipped = report.report(d)
+    why = dict(skipped)
+    assert "wheels.png" in made and "normal_forces.png" in made
+    assert "top_view.png" in why and "moved only 0.000 m" in why["top_view.png"], why
+    assert "velocity.png" in why  # nothing moves
+    index = open(os.path.join(d, "report", "index.md")).read()
+    assert "from joint names ending in `_wheel`" in index
+    assert "base height vs" not in index  # no height command was set
