@@ -9,7 +9,7 @@ which contacts are wheels, their joints, radii, limits), writes RUN_DIR/report/*
 
     top_view        stepping robot: CoM, DCM, footsteps; otherwise (wheels, a standing
                     robot that is pushed about): base and CoM path, contact tracks and
-                    the commanded path (the velocity command integrated from the start pose)
+                    the commanded path (the velocity command, ramped as the planner ramps it, integrated from the start pose)
     velocity        forward (and sideways) velocity in the heading frame, yaw rate when
                     one is commanded, against the command
     pitch_height    pitch/roll and base height, with `cmd_base_height` where it is set
@@ -643,15 +643,31 @@ def fig_latency(run: Run, out: str):
     save(fig, out)
 
 
+def ramped(run: Run, x: np.ndarray, limit: float | None) -> np.ndarray:
+    """`x` rate-limited to `limit` per second, tick by tick (as the planner ramps its reference); `x`
+    itself without a limit."""
+    if limit is None or not np.isfinite(limit) or limit <= 0:
+        return x
+    out = np.empty_like(x)
+    prev = 0.0
+    for k, (target, dt) in enumerate(zip(x, np.diff(run.t, prepend=run.t[0]))):
+        prev += float(np.clip(target - prev, -limit * dt, limit * dt))
+        out[k] = prev
+    return out
+
+
 def commanded_path(run: Run) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """The path a perfect robot would drive: the velocity command `[cmd_vx, cmd_vy]` (heading frame)
-    and `cmd_yaw_rate` integrated tick by tick from the base's start pose (x, y, yaw at tick 0)."""
+    and `cmd_yaw_rate`, ramped as the planner ramps them when its config gives `max_acceleration` /
+    `max_yaw_acceleration`, integrated tick by tick from the base's start pose (x, y, yaw at tick 0)."""
     if run.yaw is None or not run.has("base_x", "base_y", "cmd_vx"):
         return None
     dt = np.diff(run.t, prepend=run.t[0])
-    vx = np.nan_to_num(run.col("cmd_vx", 0.0))
-    vy = np.nan_to_num(run.col("cmd_vy", 0.0))
-    wz = np.nan_to_num(run.col("cmd_yaw_rate", 0.0))
+    limits = planner_params(run)
+    acc, yaw_acc = limits.get("max_acceleration"), limits.get("max_yaw_acceleration")
+    vx = ramped(run, np.nan_to_num(run.col("cmd_vx", 0.0)), acc)
+    vy = ramped(run, np.nan_to_num(run.col("cmd_vy", 0.0)), acc)
+    wz = ramped(run, np.nan_to_num(run.col("cmd_yaw_rate", 0.0)), yaw_acc)
     # the command of tick k-1 acts over [t_{k-1}, t_k]; heading at the interval's midpoint
     psi = run.yaw[0] + np.concatenate([[0.0], np.cumsum(wz[:-1] * dt[1:])])
     psi_mid = np.concatenate([[psi[0]], psi[:-1] + 0.5 * wz[:-1] * dt[1:]])
@@ -719,7 +735,7 @@ def fig_path_view(run: Run, out: str):
     tol = 0.015 * max(dx, dy)
     if cmd is not None:
         ax.plot(cmd[0], cmd[1], color="tab:red", lw=1.6, ls="--",
-                label="commanded path (command integrated from start)")
+                label="commanded path (command, ramped as the planner's config says, integrated from start)")
         ax.scatter(cmd[0][idx], cmd[1][idx], s=22, color="tab:red", zorder=5)
         for i in idx:  # where the robot is vs where the command would have it at the same time
             ax.plot([bx[i], cmd[0][i]], [by[i], cmd[1][i]], color="gray", lw=0.6, ls=":", zorder=2)
@@ -1150,7 +1166,7 @@ def tracking_lines(run: Run, k: dict) -> list[str]:
         L.append("")
     p = k.get("path")
     if p:
-        L.append(f"- commanded path (the velocity command integrated from the start pose): at {p['t_end']:.2f} s "
+        L.append(f"- commanded path (the velocity command, ramped as the planner ramps it, integrated from the start pose): at {p['t_end']:.2f} s "
                  f"the base is at ({p['end'][0]:.3f}, {p['end'][1]:.3f}) m, the command at "
                  f"({p['cmd_end'][0]:.3f}, {p['cmd_end'][1]:.3f}) m: {p['end_dist']:.3f} m apart, heading "
                  f"{nz(p['heading_err_deg'], 1):+.1f}°; largest distance {p['max_dist']:.3f} m at "
