@@ -239,26 +239,9 @@ fn turning_is_tracked() {
 /// than real time, so the window is read from the log's `cmd_vx` column.
 #[test]
 fn a_live_cmd_vel_over_zenoh_is_walked_on() {
-    let dir = run_dir("walk_live_cmd_vel");
-    let LiveRun { child: mut run, id, endpoint } =
-        spawn_live_run(CONFIG, &dir, "live", "45", &["--set", "scenario.walk.velocity=[0.0, 0.0, 0.0]"]);
-    // Wait until the robot is walking (in place): > 3 s of simulated time logged.
-    wait_for_telemetry(&dir, 3 * 1000 * 700);
-    let sent = stride()
-        .args(["cmd-vel", "0.5", "0.0", "0.0", "--for", "12.0", "--robot", &id, "--connect", &endpoint])
-        .status()
-        .unwrap();
-    assert!(sent.success());
-    let status = run.wait().unwrap();
-    let s = summary(&dir);
-    assert!(status.success(), "run failed: {status}\n{s}");
-    let (header, rows) = read_csv(&dir.join("telemetry.csv"));
-    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
-    let live: Vec<f64> = rows.iter().filter(|r| r[col("cmd_vx")] == 0.5).map(|r| r[0]).collect();
-    let (t0, t1) = (live[0], *live.last().unwrap());
-    eprintln!("cmd_vel 0.5 m/s live from {t0:.2} s to {t1:.2} s (simulated)");
-    // 12 s of wall time are 12–30 s simulated, depending on the machine's load
-    assert!(t1 - t0 > 5.0, "the command was live for only {:.2} s", t1 - t0);
+    let still = ["--set", "scenario.walk.velocity=[0.0, 0.0, 0.0]"];
+    // Sent once the robot is walking (in place): > 3 s of simulated time logged.
+    let (dir, t0, t1) = live_cmd_vel_run(CONFIG, "walk_live_cmd_vel", "45", &still, 3 * 1000 * 700, [0.5, 0.0, 0.0]);
     let (_, v) = heading_velocity(&dir, t1 - 2.5, t1);
     assert!((v[0] - 0.5).abs() <= 0.1 && v[1].abs() <= 0.1, "walking on the live command: {v:?}");
     let (_, before) = heading_velocity(&dir, 2.0, t0);

@@ -231,27 +231,11 @@ fn recovers_from_pushes_standing_and_driving() {
 /// time, so the live window is read from the log's `cmd_vx` column.
 #[test]
 fn a_live_cmd_vel_over_zenoh_drives_and_turns_it() {
-    let dir = run_dir("wheel_live_cmd_vel");
     let still = ["--set", "scenario.walk.velocity=[0.0, 0.0, 0.0]", "--set", "scenario.walk.changes=[]"];
-    let LiveRun { child: mut run, id, endpoint } = spawn_live_run(CONFIG, &dir, "wlive", "45", &still);
-    // Wait until > 2 s of simulated time are logged.
-    wait_for_telemetry(&dir, 2 * 1000 * 900);
-    let sent = stride()
-        .args(["cmd-vel", "0.8", "0.0", "0.4", "--for", "12.0", "--robot", &id, "--connect", &endpoint])
-        .status()
-        .unwrap();
-    assert!(sent.success());
-    let status = run.wait().unwrap();
-    let s = summary(&dir);
-    assert!(status.success(), "run failed: {status}\n{s}");
-    assert_eq!(s["fell"], false);
+    // Sent once > 2 s of simulated time are logged.
+    let (dir, t0, t1) = live_cmd_vel_run(CONFIG, "wheel_live_cmd_vel", "45", &still, 2 * 1000 * 900, [0.8, 0.0, 0.4]);
+    assert_eq!(summary(&dir)["fell"], false);
     let log = Log::read(&dir);
-    let (t, cmd) = (log.time(), log.col("cmd_vx"));
-    let live: Vec<f64> = (0..t.len()).filter(|&i| cmd[i] == 0.8).map(|i| t[i]).collect();
-    let (t0, t1) = (live[0], *live.last().unwrap());
-    eprintln!("cmd_vel 0.8 m/s, 0.4 rad/s live from {t0:.2} s to {t1:.2} s (simulated)");
-    // 12 s of wall time are 12–30 s simulated, depending on the machine's load
-    assert!(t1 - t0 > 5.0, "the command was live for only {:.2} s", t1 - t0);
     let (forward, yaw_rate) = log.heading_velocity(t1 - 2.5, t1);
     assert!((forward - 0.8).abs() <= 0.1, "driving on the live command at {forward:.3} m/s");
     assert!((yaw_rate - 0.4).abs() <= 0.04, "turning on the live command at {yaw_rate:.3} rad/s");

@@ -344,6 +344,21 @@ def save(fig, path: str):
 
 # --------------------------------------------------------------------------- figures
 
+def finish_panel(ax, run: Run, handles, fontsize: int = 8, ncol: int = 3):
+    """A time-series panel's grid, push marks and legend (upper left)."""
+    ax.grid(True, alpha=0.3)
+    annotate_pushes(ax, run)
+    ax.legend(handles=handles, loc="upper left", fontsize=fontsize, ncol=ncol)
+
+
+def finish_time_figure(fig, axes, run: Run, title: str, out: str):
+    """Panels over the run's time axis: the shared x label and range, the title, saved to `out`."""
+    axes[-1].set_xlabel("t [s]")
+    axes[-1].set_xlim(run.t[0], run.t[-1])
+    axes[0].set_title(title_of(run, title))
+    save(fig, out)
+
+
 def fig_top_view(run: Run, out: str):
     # size the figure to the path so a long straight walk is not a sliver in a square
     xs = np.concatenate([run.col("com_x")] + [run.col(c + "_pos_x") for c in run.contacts])
@@ -458,17 +473,12 @@ def fig_velocity(run: Run, out: str):
                           label=f"CoM {name} (50 ms mean)")
             hs.append(h3)
         ax.set_ylabel(f"{name} [m/s]")
-        ax.grid(True, alpha=0.3)
-        annotate_pushes(ax, run)
-        ax.legend(handles=hs + handles, loc="upper left", fontsize=8, ncol=3)
+        finish_panel(ax, run, hs + handles)
         lo, hi = np.nanpercentile(np.concatenate([v, run.col(f"cmd_v{axis}")]), [0.5, 99.5])
         span = max(hi - lo, 0.2)
         ax.set_ylim(lo - 0.25 * span, hi + 0.45 * span)
-    axes[-1].set_xlabel("t [s]")
-    axes[-1].set_xlim(run.t[0], run.t[-1])
-    axes[0].set_title(title_of(run, "Base velocity (heading frame)" + (" and yaw rate" if yaw_panel else "")
-                               + " vs command"))
-    save(fig, out)
+    finish_time_figure(fig, axes, run, "Base velocity (heading frame)" + (" and yaw rate" if yaw_panel else "")
+                               + " vs command", out)
 
 
 def yaw_rate_panel(ax, run: Run, win: int, handles: list):
@@ -801,9 +811,7 @@ def fig_pitch_height(run: Run, out: str):
             hs.append(Line2D([], [], color="none", label=f"safety max_tilt {lim:.1f}° (off scale)"))
     ax.set_ylim(-1.25 * amax, 1.6 * amax)
     ax.set_ylabel("base angle [deg]")
-    ax.grid(True, alpha=0.3)
-    annotate_pushes(ax, run)
-    ax.legend(handles=hs + handles, loc="upper left", fontsize=8, ncol=4)
+    finish_panel(ax, run, hs + handles, fontsize=8, ncol=4)
     ax = axes[1]
     handles = shade(ax, run)
     z = run.cols["base_z"]
@@ -835,13 +843,8 @@ def fig_pitch_height(run: Run, out: str):
     span = max(hi - lo, 0.02)
     ax.set_ylim(lo - 0.15 * span, hi + 0.5 * span)
     ax.set_ylabel("base height [m]")
-    ax.grid(True, alpha=0.3)
-    annotate_pushes(ax, run)
-    ax.legend(handles=hs + handles, loc="upper left", fontsize=8, ncol=3)
-    axes[-1].set_xlabel("t [s]")
-    axes[-1].set_xlim(run.t[0], run.t[-1])
-    axes[0].set_title(title_of(run, "Base pitch, roll and height"))
-    save(fig, out)
+    finish_panel(ax, run, hs + handles)
+    finish_time_figure(fig, axes, run, "Base pitch, roll and height", out)
 
 
 def default_base_height(run: Run) -> tuple[float | None, str]:
@@ -920,9 +923,7 @@ def fig_wheels(run: Run, out: str):
         sec.set_ylabel(f"rim speed ω·r [m/s] (r = {r:g} m)")
     ax.set_ylim(-1.2 * max(vmax, 0.1), 1.6 * max(vmax, 0.1))
     ax.set_ylabel("wheel joint speed [rad/s]")
-    ax.grid(True, alpha=0.3)
-    annotate_pushes(ax, run)
-    ax.legend(handles=hs + handles, loc="upper left", fontsize=8, ncol=3)
+    finish_panel(ax, run, hs + handles)
     ax = axes[1]
     handles = shade(ax, run)
     hs, tmax = [], 0.0
@@ -939,13 +940,8 @@ def fig_wheels(run: Run, out: str):
     hs.append(Line2D([], [], color="gray", lw=0.5, alpha=0.5, label="raw per tick (faint)"))
     ax.set_ylim(-1.2 * max(tmax, 0.1), 1.6 * max(tmax, 0.1))
     ax.set_ylabel("wheel joint torque [N·m]")
-    ax.grid(True, alpha=0.3)
-    annotate_pushes(ax, run)
-    ax.legend(handles=hs + handles, loc="upper left", fontsize=8, ncol=3)
-    axes[-1].set_xlabel("t [s]")
-    axes[-1].set_xlim(run.t[0], run.t[-1])
-    axes[0].set_title(title_of(run, "Wheels: joint speed and torque"))
-    save(fig, out)
+    finish_panel(ax, run, hs + handles)
+    finish_time_figure(fig, axes, run, "Wheels: joint speed and torque", out)
 
 
 def measured_contacts(run: Run) -> list[str]:

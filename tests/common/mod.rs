@@ -176,6 +176,40 @@ pub fn wait_for_telemetry(dir: &Path, bytes: u64) {
     }
 }
 
+/// A live run of `config` (`duration_s`, plus `extra`) steered by
+/// `stride cmd-vel VX VY YAW_RATE --for 12` from another process over zenoh,
+/// sent once `wait_bytes` of telemetry are logged. Returns the run folder
+/// and the first and last simulated time the command was live (read from the
+/// log's `cmd_vx` column: lockstep runs faster than real time, so 12 s of
+/// wall time are 12–30 s simulated, depending on the machine's load).
+pub fn live_cmd_vel_run(
+    config: &str,
+    name: &str,
+    duration_s: &str,
+    extra: &[&str],
+    wait_bytes: u64,
+    command: [f64; 3],
+) -> (PathBuf, f64, f64) {
+    let dir = run_dir(name);
+    let LiveRun { child: mut run, id, endpoint } = spawn_live_run(config, &dir, name, duration_s, extra);
+    wait_for_telemetry(&dir, wait_bytes);
+    let [vx, vy, wz] = command.map(|x| x.to_string());
+    let sent = stride()
+        .args(["cmd-vel", &vx, &vy, &wz, "--for", "12.0", "--robot", &id, "--connect", &endpoint])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let status = run.wait().unwrap();
+    assert!(status.success(), "run failed: {status}\n{}", summary(&dir));
+    let (header, rows) = read_csv(&dir.join("telemetry.csv"));
+    let col = header.iter().position(|h| h == "cmd_vx").unwrap();
+    let live: Vec<f64> = rows.iter().filter(|r| r[col] == command[0]).map(|r| r[0]).collect();
+    let (t0, t1) = (live[0], *live.last().unwrap());
+    eprintln!("cmd_vel {command:?} live from {t0:.2} s to {t1:.2} s (simulated)");
+    assert!(t1 - t0 > 5.0, "the command was live for only {:.2} s", t1 - t0);
+    (dir, t0, t1)
+}
+
 /// The workspace's plug-ins linked statically (for in-process tests of whole stacks).
 pub fn static_registry() -> StaticRegistry {
     StaticRegistry {

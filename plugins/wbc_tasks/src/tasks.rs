@@ -40,6 +40,12 @@ pub(crate) fn contact_index(robot: &Robot, params: &Params, key: &str, name: &st
     })
 }
 
+/// Whether any of `contacts` is planned in stance (a contact task's `active`).
+pub(crate) fn any_in_stance(frame: &FrameAccess, contacts: &[usize]) -> Result<bool, StageError> {
+    let plan = frame.plan.read()?;
+    Ok(contacts.iter().any(|&k| plan.contacts.get(k).is_some_and(|c| c.stance)))
+}
+
 pub(crate) fn check_gains(params: &Params, kp: f64, kd: f64) -> Result<(), ConfigError> {
     if !(kp >= 0.0 && kd >= 0.0 && kp.is_finite() && kd.is_finite()) {
         return Err(params.error(&format!("{}.kp", params.key), "gains kp, kd must be finite and ≥ 0"));
@@ -114,8 +120,7 @@ impl Task for ContactTask {
         3 * self.contacts.len()
     }
     fn active(&self, _ctx: &TickContext, frame: &FrameAccess) -> Result<bool, StageError> {
-        let plan = frame.plan.read()?;
-        Ok(self.contacts.iter().any(|&k| plan.contacts.get(k).is_some_and(|c| c.stance)))
+        any_in_stance(frame, &self.contacts)
     }
     fn update(&mut self, ctx: &TickContext, frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError> {
         let dy = ctx.dynamics;

@@ -16,7 +16,7 @@ use stride_core::control::{FrameAccess, Params, Slot, Slots, StageError, Task, T
 use stride_core::model::{Data, Model};
 use stride_core::robot::{Contact, ContactGeometry, Robot};
 
-use crate::tasks::{add_feedback, check_gains, contact_index};
+use crate::tasks::{add_feedback, any_in_stance, check_gains, contact_index};
 
 /// The wheels a task selects: the named contacts, each a wheel, or by
 /// default every wheel contact of the robot.
@@ -118,8 +118,7 @@ impl Task for RollingContactTask {
         3 * self.contacts.len()
     }
     fn active(&self, _ctx: &TickContext, frame: &FrameAccess) -> Result<bool, StageError> {
-        let plan = frame.plan.read()?;
-        Ok(self.contacts.iter().any(|&k| plan.contacts.get(k).is_some_and(|c| c.stance)))
+        any_in_stance(frame, &self.contacts)
     }
     fn update(&mut self, ctx: &TickContext, frame: &FrameAccess, out: &mut TaskOutput) -> Result<(), StageError> {
         let dy = ctx.dynamics;
