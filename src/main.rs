@@ -128,15 +128,16 @@ enum Backend {
 
 #[derive(Subcommand)]
 enum BenchCommand {
-    /// Largest recovered push impulse, sagittal and sideways (towards and away from the stance foot), at several phases of a step, timing adaptation on and off.
+    /// Largest recovered push impulse, sagittal and sideways (towards and away from the stance foot), at several phases of a step, timing adaptation on and off; for a robot that does not step (on wheels), forward, backward, left and right, standing and driving.
     Push {
         config: std::path::PathBuf,
         #[arg(long, default_value = "bench-out/push")]
         out: std::path::PathBuf,
         /// The pushed step is the first to begin at or after this time [s] (walking must be steady by then).
+        /// For a robot that does not step: the push's start (standing and driving must be steady by then).
         #[arg(long, default_value_t = 6.0)]
         at: f64,
-        /// Phases: push starts after the pushed step's touchdown [s], comma-separated.
+        /// Phases: push starts after the pushed step's touchdown [s], comma-separated (not for a robot that does not step).
         #[arg(long, value_delimiter = ',', default_value = "0.02,0.08,0.14,0.2")]
         offsets: Vec<f64>,
         /// Push duration [s].
@@ -148,9 +149,14 @@ enum BenchCommand {
         /// Largest force tried [N].
         #[arg(long, default_value_t = 300.0)]
         max_force: f64,
-        /// Seconds the robot must stay up after the push.
+        /// Seconds the robot must stay up after the push. A robot that does not step must also be back
+        /// upright at the commanded speed by then (means over the last 0.5 s: within 0.1 m/s, |pitch|, |roll| < 10°).
         #[arg(long, default_value_t = 3.0)]
         settle: f64,
+        /// For a robot that does not step: forward speed of the driving rows [m/s], besides the standing
+        /// ones (default: the config's `scenario.walk.velocity`). Refused for a robot that steps.
+        #[arg(long)]
+        velocity: Option<f64>,
         /// Override a config value in every trial (TOML syntax), as `stride run --set`.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         overrides: Vec<String>,
@@ -207,6 +213,7 @@ fn main() -> ExitCode {
             force_step,
             max_force,
             settle,
+            velocity,
             mut overrides,
             backend,
             jobs,
@@ -227,6 +234,7 @@ fn main() -> ExitCode {
                 force_step,
                 max_force,
                 settle_s: settle,
+                velocity,
                 overrides,
                 jobs,
                 variants,

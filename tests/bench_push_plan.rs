@@ -1,6 +1,7 @@
 //! `stride bench push --plan`: a small sweep's plan run by another scheduler (`xargs -P 2`, one
 //! `stride bench trial` per line) and merged by `stride bench collect` gives the table the
-//! in-process `stride bench push` makes. Needs `.venv` (`scripts/setup-python.sh`).
+//! in-process `stride bench push` makes, for the walking biped and for the wheel-legged humanoid
+//! (which does not step). Needs `.venv` (`scripts/setup-python.sh`).
 
 mod common;
 
@@ -10,6 +11,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 const CONFIG: &str = "configs/point_foot_walk.toml";
+const WHEELS: &str = "configs/wheel_legged_humanoid_drive.toml";
 
 /// A small sweep: one phase, one trial per sweep (8 N·s: 80 N for 0.1 s), up 1 s after; 6
 /// sweeps, of which some recover the push (at the limit) and some fall (the sagittal push with
@@ -49,19 +51,21 @@ fn rows(dir: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("push_sweep.json")).unwrap()).unwrap()
 }
 
-#[test]
-fn a_plan_run_through_xargs_collects_to_the_in_process_table() {
-    let dir = scratch_dir("bench_push_plan");
+/// `stride bench push config sweep` twice, in-process and as a plan (which must have `sweeps`
+/// lines) run through `xargs -P 2` and collected: the collected rows, the same both ways, the
+/// in-process table (stdout) and the plan's lines.
+fn in_process_and_planned(name: &str, config: &str, sweep: &[&str], sweeps: usize) -> (Value, String, String) {
+    let dir = scratch_dir(name);
     let (in_process, planned, plan) = (dir.join("in_process"), dir.join("planned"), dir.join("plan.jsonl"));
     let push = |out: &Path| {
         let mut cmd = stride();
-        cmd.args(["bench", "push", CONFIG, "--jobs", "2", "--out"]).arg(out).args(SWEEP);
+        cmd.args(["bench", "push", config, "--jobs", "2", "--out"]).arg(out).args(sweep);
         cmd
     };
-    ok("in-process sweep", push(&in_process).output().unwrap());
+    let table = text(&ok("in-process sweep", push(&in_process).output().unwrap()).stdout);
     ok("plan", push(&planned).arg("--plan").arg(&plan).output().unwrap());
     let lines = std::fs::read_to_string(&plan).unwrap();
-    assert_eq!(lines.lines().count(), 6, "3 directions × 1 phase × 2 timings, one variant:\n{lines}");
+    assert_eq!(lines.lines().count(), sweeps, "{lines}");
     assert!(!planned.join("push_sweep.json").exists(), "--plan only writes the plan");
 
     let trials = Command::new("xargs")
@@ -79,12 +83,66 @@ fn a_plan_run_through_xargs_collects_to_the_in_process_table() {
     // every number is the same arithmetic on the same inputs: equal; compared as numbers, not as
     // their digits, to a tolerance far below the table's 0.1 N·s and 1 ms resolution.
     same(&a, &b, 1e-9, "rows");
+    (a, table, lines)
+}
+
+#[test]
+fn a_plan_run_through_xargs_collects_to_the_in_process_table() {
+    // 3 directions × 1 phase × 2 timings, one variant.
+    let (a, _, _) = in_process_and_planned("bench_push_plan", CONFIG, &SWEEP, 6);
     let rows = a.as_array().unwrap();
     assert_eq!(rows.len(), 6);
     assert!(rows.iter().all(|r| r["unpushed_survives"] == true && r["trials"] == 1), "{a:#}");
     // Both outcomes of a trial are compared (if the controller changes this, change the force).
     let limits: Vec<bool> = rows.iter().map(|r| r["at_limit"] == true).collect();
     assert!(limits.contains(&true) && limits.contains(&false), "{a:#}");
+}
+
+/// The wheel-legged humanoid's drive config: no steps in its unpushed run, so rows of four
+/// directions × standing and driving at 1 m/s pushed at 4 s, with no timing adaptation and the
+/// test of recovery (back at the commanded speed and upright 3 s after the push). 10 and 20 N·s
+/// (100 and 200 N for 0.1 s), on this commit: driving, both sagittal pushes are recovered (at
+/// the limit); standing, 20 N·s sagittal leaves the robot up but still driving back to its place
+/// (0.12 m/s off the command: not recovered); 20 N·s sideways fells it. If the controller
+/// changes this, change the forces: the point is that all three outcomes are compared.
+#[test]
+fn a_robot_that_does_not_step_is_pushed_standing_and_driving() {
+    let sweep = ["--at", "4.0", "--force-step", "100", "--max-force", "200", "--velocity", "1.0"];
+    let (a, table, lines) = in_process_and_planned("bench_push_wheels", WHEELS, &sweep, 8);
+    for line in lines.lines() {
+        assert!(!line.contains("adapt_timing") && line.contains("\"recovery\":{"), "{line}");
+        let motion = ["scenario.walk.velocity=[0.0, 0.0, 0.0]", "scenario.walk.velocity=[1.0, 0.0, 0.0]"];
+        assert!(motion.iter().any(|m| line.contains(m)) && line.contains("scenario.walk.changes=[]"), "{line}");
+    }
+    assert!(table.contains("step-timing adaptation does not apply (not swept)"), "{table}");
+    let rows = a.as_array().unwrap();
+    let keys: Vec<(&str, f64)> =
+        rows.iter().map(|r| (r["direction"].as_str().unwrap(), r["velocity"].as_f64().unwrap())).collect();
+    let expected: Vec<(&str, f64)> =
+        ["forward", "backward", "left", "right"].iter().flat_map(|d| [(*d, 0.0), (*d, 1.0)]).collect();
+    assert_eq!(keys, expected, "{a:#}");
+    assert!(rows.iter().all(|r| r.get("adapt_timing").is_none() && r["unpushed_survives"] == true), "{a:#}");
+    let misses: Vec<&Value> = rows.iter().flat_map(|r| r["first_misses"].as_array().unwrap()).collect();
+    let fell = misses.iter().any(|m| m.is_object() && m["settled"].is_null());
+    let stayed_up = misses.iter().any(|m| m.is_object() && m["settled"].is_object());
+    let at_limit = rows.iter().any(|r| r["at_limit"] == true);
+    // One variant: a row at the limit has no first miss, one below it has one.
+    assert!(rows.iter().all(|r| (r["at_limit"] == true) == r["first_misses"][0].is_null()), "{a:#}");
+    assert!(fell && stayed_up && at_limit, "a fall, a miss standing up and a row at the limit:\n{table}\n{a:#}");
+}
+
+/// `--velocity` is for a robot that does not step: the biped's is refused, after the unpushed
+/// run that tells it steps.
+#[test]
+fn velocity_is_refused_for_a_robot_that_steps() {
+    let dir = scratch_dir("bench_push_velocity");
+    let out = stride()
+        .args(["bench", "push", CONFIG, "--at", "1.0", "--velocity", "1.0", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(text(&out.stderr).contains("a robot that does not step, and this one steps"), "{}", text(&out.stderr));
 }
 
 /// A malformed line, or a folder without results, is bad input (exit 2) with a message that says

@@ -1,5 +1,7 @@
 """Plot of `stride bench push`: the largest recovered impulse per direction
-and gait phase, with and without step-timing adaptation.
+and gait phase, with and without step-timing adaptation; for a robot that does
+not step (rows with a `velocity`, no `adapt_timing`), per direction, standing
+and driving.
 
     .venv/bin/python tools/push_plot.py bench-out/push/push_sweep.json
 """
@@ -13,8 +15,38 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def steady(rows):
+    """The rows of a robot that does not step: one group of bars per direction, a bar per motion."""
+    directions = {
+        "forward": "sagittal, forward",
+        "backward": "sagittal, backward",
+        "left": "lateral, left",
+        "right": "lateral, right",
+    }
+    velocities = sorted({r["velocity"] for r in rows})
+    fig, ax = plt.subplots(figsize=(9, 4))
+    width = 0.8 / len(velocities)
+    for k, v in enumerate(velocities):
+        vals = [next((r["max_impulse_ns"] for r in rows if r["direction"] == d and r["velocity"] == v), 0) for d in directions]
+        xs = [i + (k - (len(velocities) - 1) / 2) * width for i in range(len(directions))]
+        ax.bar(xs, vals, width=width * 0.95, label="standing" if v == 0 else f"driving at {v:.2f} m/s")
+    ax.set_xticks(range(len(directions)), list(directions.values()))
+    ax.set_ylabel("largest recovered impulse [N·s]")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend()
+    ax.set_title("Push recovery without steps (no timing adaptation: nothing to time)")
+    fig.tight_layout()
+    return fig
+
+
 def main(path):
     rows = json.load(open(path))
+    if rows and "adapt_timing" not in rows[0]:
+        fig = steady(rows)
+        out = os.path.join(os.path.dirname(path), "push_sweep.png")
+        fig.savefig(out, dpi=110)
+        print(out)
+        return
     directions = {
         "sagittal": "sagittal",
         "towards_stance": "sideways, towards the stance foot",
