@@ -247,8 +247,17 @@ fn steady_report(rows: &[Row], recovery: &Recovery) -> String {
     table += "| direction | motion | push at [s] | max recovered impulse [N·s] | first push not recovered | run without a push | trials |\n|---|---|---|---|---|---|---|\n";
     for r in rows {
         let velocity = r.velocity.unwrap_or(f64::NAN);
+        // The variants' first misses, the same ones once with their count.
+        let mut misses: Vec<(String, usize)> = Vec::new();
+        for m in &r.first_misses {
+            let why = m.as_ref().map_or("none".to_string(), |m| m.describe(recovery));
+            match misses.iter_mut().find(|(w, _)| *w == why) {
+                Some((_, n)) => *n += 1,
+                None => misses.push((why, 1)),
+            }
+        }
         let misses: Vec<String> =
-            r.first_misses.iter().map(|m| m.as_ref().map_or("none".to_string(), |m| m.describe(recovery))).collect();
+            misses.into_iter().map(|(why, n)| if n > 1 { format!("{why} (×{n})") } else { why }).collect();
         let unpushed = if r.unpushed_survives { "recovers" } else { "fails the test" };
         table += &format!(
             "| {} | {} | {:.3} | {} | {} | {unpushed} | {} |\n",
@@ -328,32 +337,25 @@ mod tests {
             push_at_s: 4.0,
             unpushed_survives: true,
         };
+        let miss = |force_n: f64, settled: Option<Settled>| Some(Miss { force_n, settled });
         let sweeps = [
-            Sweep {
-                max_force: 100.0,
-                at_limit: false,
-                trials: 11,
-                first_miss: Some(Miss { force_n: 110.0, settled: None }),
-            },
-            Sweep {
-                max_force: 120.0,
-                at_limit: false,
-                trials: 13,
-                first_miss: Some(Miss { force_n: 130.0, settled: Some(settled) }),
-            },
+            Sweep { max_force: 100.0, at_limit: false, trials: 11, first_miss: miss(110.0, None) },
+            Sweep { max_force: 120.0, at_limit: false, trials: 13, first_miss: miss(130.0, Some(settled)) },
+            Sweep { max_force: 110.0, at_limit: false, trials: 12, first_miss: miss(120.0, None) },
+            Sweep { max_force: 100.0, at_limit: false, trials: 11, first_miss: miss(110.0, None) },
         ];
         let rows = [
             Row::new(&steady(Direction::Forward, 0.0), &sweeps, &push(), Some(&recovery)),
             Row::new(&steady(Direction::Forward, 1.0), &[sweep(50.0, true, 5)], &push(), Some(&recovery)),
         ];
-        assert_eq!(rows[0].first_misses.len(), 2);
-        assert!((rows[0].max_impulse_ns - 11.0).abs() < 1e-12, "{:?}", rows[0]);
+        assert_eq!(rows[0].first_misses.len(), 4);
+        assert!((rows[0].max_impulse_ns - 10.75).abs() < 1e-12, "{:?}", rows[0]);
         let table = report(&rows);
         assert!(table.contains("step-timing adaptation does not apply (not swept)"), "{table}");
         assert!(table.contains("within 0.1 m/s") && table.contains("below 10°"), "{table}");
         assert!(!table.contains("adapt_timing |"), "{table}");
         assert!(
-            table.contains("| sagittal, forward | standing | 4.000 | 11.0 (10.0, 12.0) | 11.0 N·s: fell; 13.0 N·s: forward speed -0.12 m/s off the command | recovers | 24 |"),
+            table.contains("| sagittal, forward | standing | 4.000 | 10.8 (10.0, 12.0, 11.0, 10.0) | 11.0 N·s: fell (×2); 13.0 N·s: forward speed -0.120 m/s off the command; 12.0 N·s: fell | recovers | 47 |"),
             "{table}"
         );
         assert!(
@@ -361,7 +363,9 @@ mod tests {
             "{table}"
         );
         assert!(
-            table.contains("sagittal, forward: standing 11.0 (10.0, 12.0) N·s, driving at 1.00 m/s 5.0+ N·s"),
+            table.contains(
+                "sagittal, forward: standing 10.8 (10.0, 12.0, 11.0, 10.0) N·s, driving at 1.00 m/s 5.0+ N·s"
+            ),
             "{table}"
         );
         let json = serde_json::to_value(&rows[0]).unwrap();

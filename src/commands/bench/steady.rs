@@ -120,7 +120,8 @@ impl Recovery {
         let mut failed = Vec::new();
         // NaN (no telemetry value) fails.
         if s.speed_error.is_nan() || s.speed_error.abs() > self.speed_tolerance {
-            failed.push(format!("forward speed {:+.2} m/s off the command", s.speed_error));
+            // Three decimals: a miss by a millimetre per second must not read as within 0.10.
+            failed.push(format!("forward speed {:+.3} m/s off the command", s.speed_error));
         }
         for (what, deg) in [("pitch", s.pitch_deg), ("roll", s.roll_deg)] {
             if deg.is_nan() || deg >= self.tilt_tolerance_deg {
@@ -277,10 +278,10 @@ mod tests {
         // [5.5, 6.0] s: 0.15 m/s slow (the sideways 0.05 m/s is reported, not tested).
         let s = recovery.settled(&log, 3.0).unwrap();
         assert!((s.speed_error + 0.15).abs() < 1e-9 && (s.sideways_speed - 0.05).abs() < 1e-9, "{s:?}");
-        assert_eq!(recovery.failures(&s), ["forward speed -0.15 m/s off the command"]);
+        assert_eq!(recovery.failures(&s), ["forward speed -0.150 m/s off the command"]);
         // [7.0, 7.5] s: tilted too.
         let s = recovery.settled(&log, 4.5).unwrap();
-        assert_eq!(recovery.failures(&s), ["forward speed -0.15 m/s off the command", "pitch 12.0°"]);
+        assert_eq!(recovery.failures(&s), ["forward speed -0.150 m/s off the command", "pitch 12.0°"]);
         // A window past the log's end is an error, not a pass.
         let e = recovery.settled(&log, 6.0);
         assert!(matches!(&e, Err(Failure::Failed(m)) if m.contains("no tick at [8.500, 9.000] s")), "{e:?}");
