@@ -60,4 +60,6 @@ fi
 if [ "$what" = all ] || [ "$what" = push ]; then
   echo "== push recovery: largest recovered impulse, timing adaptation on and off (stride bench push)"
   target/release/stride bench push configs/point_foot_walk.toml --out bench-out/push
+  echo "== push recovery on wheels: standing and at 1 m/s, four directions (stride bench push)"
+  target/release/stride bench push configs/wheel_legged_humanoid_drive.toml --velocity 1.0 --out bench-out/push-wheels
 fi
