@@ -101,10 +101,13 @@ fn a_plan_run_through_xargs_collects_to_the_in_process_table() {
 /// The wheel-legged humanoid's drive config: no steps in its unpushed run, so rows of four
 /// directions × standing and driving at 1 m/s pushed at 4 s, with no timing adaptation and the
 /// test of recovery (back at the commanded speed and upright 3 s after the push). 10 and 20 N·s
-/// (100 and 200 N for 0.1 s), on this commit: driving, both sagittal pushes are recovered (at
-/// the limit); standing, 20 N·s sagittal leaves the robot up but still driving back to its place
-/// (0.12 m/s off the command: not recovered); 20 N·s sideways fells it. If the controller
-/// changes this, change the forces: the point is that all three outcomes are compared.
+/// (100 and 200 N for 0.1 s), on this commit: both sagittal pushes are recovered, standing and
+/// driving (the rows are at the limit; the sweep's limits are 22–23 N·s, docs/push_sweep.md);
+/// 20 N·s sideways fells it (it falls from 12 N·s). Both outcomes are compared, each with a
+/// margin of 2 N·s or more. A push that leaves the robot up but off the command (the third
+/// outcome) happens only within 1 N·s of a limit here, where the outcome is chaotic, so it is
+/// checked on synthetic telemetry in the bench's unit tests instead. If the controller changes
+/// this, change the forces.
 #[test]
 fn a_robot_that_does_not_step_is_pushed_standing_and_driving() {
     let sweep = ["--at", "4.0", "--force-step", "100", "--max-force", "200", "--velocity", "1.0"];
@@ -124,11 +127,13 @@ fn a_robot_that_does_not_step_is_pushed_standing_and_driving() {
     assert!(rows.iter().all(|r| r.get("adapt_timing").is_none() && r["unpushed_survives"] == true), "{a:#}");
     let misses: Vec<&Value> = rows.iter().flat_map(|r| r["first_misses"].as_array().unwrap()).collect();
     let fell = misses.iter().any(|m| m.is_object() && m["settled"].is_null());
-    let stayed_up = misses.iter().any(|m| m.is_object() && m["settled"].is_object());
-    let at_limit = rows.iter().any(|r| r["at_limit"] == true);
     // One variant: a row at the limit has no first miss, one below it has one.
     assert!(rows.iter().all(|r| (r["at_limit"] == true) == r["first_misses"][0].is_null()), "{a:#}");
-    assert!(fell && stayed_up && at_limit, "a fall, a miss standing up and a row at the limit:\n{table}\n{a:#}");
+    for r in rows {
+        let sagittal = ["forward", "backward"].contains(&r["direction"].as_str().unwrap());
+        assert_eq!(r["at_limit"] == true, sagittal, "sagittal rows at the limit, sideways ones below:\n{table}\n{a:#}");
+    }
+    assert!(fell, "a sideways push fells it:\n{table}\n{a:#}");
 }
 
 /// `--velocity` is for a robot that does not step: the biped's is refused, after the unpushed
