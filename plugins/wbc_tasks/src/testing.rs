@@ -1,14 +1,29 @@
 //! Fixtures for plug-in unit tests and timing examples: a robot from
 //! `robots/`, its dynamics at a state, a [`TickContext`], [`Params`] from a
-//! TOML string, and a frame whose plan holds the current posture.
+//! TOML string, a frame whose plan holds the current posture, and a
+//! task-priority stack for a robot's contacts.
 
 use nalgebra::DVector;
 use std::path::{Path, PathBuf};
 use stride_core::algorithms::integrate;
-use stride_core::control::{ControlFrame, OperatorCommand, Params, RobotDynamics, TickContext};
+use stride_core::control::{Claims, ControlFrame, OperatorCommand, Params, RobotDynamics, Slot, TickContext};
 use stride_core::qp::testing::SplitMix64;
 use stride_core::robot::Robot;
 use stride_core::wire::State;
+
+/// The seed's task-priority stack for `robot`, as a stage's `tasks = [...]`
+/// TOML: stance contacts → base orientation → CoM → each contact's swing →
+/// joint posture (seed slide "Kinematic-level Whole-Body Control (1)").
+pub fn seed_stack(robot: &Robot) -> String {
+    let swings: String =
+        robot.contacts.iter().map(|c| format!("{{ kind = \"frame_position\", contact = \"{}\" }}, ", c.name)).collect();
+    format!(
+        "tasks = [{{ kind = \"contact\" }}, {{ kind = \"body_orientation\" }}, {{ kind = \"com\" }}, {swings}{{ kind = \"joint_posture\" }}]"
+    )
+}
+
+/// What [`seed_stack`] reads, and the kinematic WBC holding it writes.
+pub const SEED_STACK_CLAIMS: Claims = Claims::new(&[Slot::Plan, Slot::Swing], &[Slot::Joints]);
 
 /// The workspace's `robots/<name>` folder.
 pub fn robot_dir(name: &str) -> PathBuf {

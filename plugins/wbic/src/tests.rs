@@ -4,7 +4,7 @@ use stride_core::control::ControlFrame;
 use stride_core::qp::testing::SplitMix64;
 use task_priority_ik::TaskPriorityIk;
 use wbc_tasks::cone::in_pyramid;
-use wbc_tasks::testing::{Fixture, median_us, with_params};
+use wbc_tasks::testing::{Fixture, SEED_STACK_CLAIMS, median_us, seed_stack, with_params};
 
 fn make(params: &str, fx: &Fixture) -> Wbic {
     with_params(params, &fx.robot, |p| Wbic::create(p, &fx.robot)).expect("create")
@@ -157,11 +157,11 @@ fn infeasible_or_bad_targets_fall_back_without_nan() {
 fn pipeline_standing_point_foot() {
     let fx = Fixture::point_foot();
     let mut bal = with_params("", &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
-    let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
+    let mut ik = with_params(&seed_stack(&fx.robot), &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
     let mut w = make("", &fx);
     let mut frame = fx.frame();
     bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
-    ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+    ik.process(&fx.ctx(), &mut frame.access(SEED_STACK_CLAIMS)).unwrap();
     w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
     check_dynamics(&fx, &w, &frame, 1e-6);
     // Not exactly 0: the balance QP's α‖ρ‖² leaves a small wrench error, which
@@ -178,11 +178,11 @@ fn runs_on_the_wheel_legged_humanoid() {
     fx.randomize(3, 0.03, 0.1);
     let mut bal =
         with_params("cone_frame = 'contact'", &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
-    let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
+    let mut ik = with_params(&seed_stack(&fx.robot), &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
     let mut w = make("cone_frame = 'contact'", &fx);
     let mut frame = fx.frame();
     bal.process(&fx.ctx(), &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
-    ik.process(&fx.ctx(), &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+    ik.process(&fx.ctx(), &mut frame.access(SEED_STACK_CLAIMS)).unwrap();
     w.process(&fx.ctx(), &mut frame.access(Wbic::CLAIMS)).unwrap();
     assert!(frame.command.tau_ff.iter().all(|t| t.is_finite()));
     assert_eq!(w.counters()[0], ("qp_failures", 0.0));

@@ -8,7 +8,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use stride_core::control::{Stage, StagePlugin};
 use task_priority_ik::TaskPriorityIk;
-use wbc_tasks::testing::{Fixture, with_params};
+use wbc_tasks::testing::{Fixture, SEED_STACK_CLAIMS, seed_stack, with_params};
 use wbic::Wbic;
 
 struct Counting;
@@ -38,7 +38,7 @@ fn pipeline_process_does_not_allocate() {
     let mut fx = Fixture::point_foot();
     fx.randomize(4, 0.03, 0.2);
     let mut bal = with_params("", &fx.robot, |p| CentroidalBalance::create(p, &fx.robot)).unwrap();
-    let mut ik = with_params("", &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
+    let mut ik = with_params(&seed_stack(&fx.robot), &fx.robot, |p| TaskPriorityIk::create(p, &fx.robot)).unwrap();
     let mut w = with_params("", &fx.robot, |p| Wbic::create(p, &fx.robot)).unwrap();
     let mut frame = fx.frame();
     frame.plan.com += Vector3::new(0.01, 0.0, -0.01);
@@ -49,7 +49,7 @@ fn pipeline_process_does_not_allocate() {
         frame.swing[1].position = fx.dynamics.contact_points[1].position + Vector3::new(0.0, 0.0, 0.05);
         // warm-up tick, then count
         bal.process(&ctx, &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
-        ik.process(&ctx, &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+        ik.process(&ctx, &mut frame.access(SEED_STACK_CLAIMS)).unwrap();
         w.process(&ctx, &mut frame.access(Wbic::CLAIMS)).unwrap();
         let count = || ALLOCS.with(|c| c.get());
         let mut per = [0usize; 3];
@@ -57,7 +57,7 @@ fn pipeline_process_does_not_allocate() {
             let t0 = count();
             bal.process(&ctx, &mut frame.access(CentroidalBalance::CLAIMS)).unwrap();
             let t1 = count();
-            ik.process(&ctx, &mut frame.access(TaskPriorityIk::CLAIMS)).unwrap();
+            ik.process(&ctx, &mut frame.access(SEED_STACK_CLAIMS)).unwrap();
             let t2 = count();
             w.process(&ctx, &mut frame.access(Wbic::CLAIMS)).unwrap();
             let t3 = count();
