@@ -137,6 +137,14 @@ impl Contact {
         ContactPoint { joint: f.parent_joint, position: placement.translation + offset, rotation }
     }
 
+    /// A wheel's axis in the world (`None` for other contacts). Needs
+    /// `forward_kinematics` at q.
+    pub fn wheel_axis(&self, model: &Model, data: &Data) -> Option<Vector3<f64>> {
+        let ContactGeometry::Wheel { axis, .. } = self.geometry else { return None };
+        let f = &model.frames[self.frame];
+        Some(data.o_m_i[f.parent_joint].rotation * f.placement.rotation * axis)
+    }
+
     /// Jacobian (6 × nv, `[linear; angular]`, world axes) of the body point
     /// in contact. Needs `forward_kinematics` at q.
     pub fn jacobian(&self, model: &Model, data: &Data, out: &mut Matrix6xX<f64>) -> ContactPoint {
@@ -173,9 +181,8 @@ impl Contact {
         match self.geometry {
             ContactGeometry::Point => {}
             ContactGeometry::Ball { radius } => acc.linear -= w.cross(&w.cross(&(-n * radius))),
-            ContactGeometry::Wheel { radius, axis, crown_radius } => {
-                let f = &model.frames[self.frame];
-                let a = data.o_m_i[f.parent_joint].rotation * f.placement.rotation * axis;
+            ContactGeometry::Wheel { radius, crown_radius, .. } => {
+                let a = self.wheel_axis(model, data).expect("a wheel");
                 let (d, u_norm) = wheel_down(&a, &n);
                 let o = -d * (radius - crown_radius) - n * crown_radius;
                 // u = n − a (a·n), d = u/|u|: ḋ = (u̇ − d (d·u̇)) / |u|.

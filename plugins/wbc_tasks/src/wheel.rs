@@ -51,12 +51,10 @@ fn wheels(robot: &Robot, params: &Params, names: &Option<Vec<String>>) -> Result
 /// Rate of change `Ṙ = [ṫ, ṡ, 0]` of a wheel's contact frame `R = [t, s, n]`
 /// (module docs). Needs FK at (q, v).
 fn contact_frame_rate(model: &Model, data: &Data, contact: &Contact, r: &Matrix3<f64>) -> Matrix3<f64> {
-    let ContactGeometry::Wheel { axis, .. } = contact.geometry else {
+    let Some(a) = contact.wheel_axis(model, data) else {
         return Matrix3::zeros();
     };
-    let f = &model.frames[contact.frame];
-    let a = data.o_m_i[f.parent_joint].rotation * f.placement.rotation * axis;
-    let w = data.ov[f.parent_joint].angular;
+    let w = data.ov[model.frames[contact.frame].parent_joint].angular;
     let n = Vector3::z();
     let t_u = a.cross(&n);
     let norm = t_u.norm();

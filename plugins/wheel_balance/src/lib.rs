@@ -154,9 +154,6 @@ pub struct WheelBalance {
     /// The LQR gain and the ω₀ and dt it was computed for.
     gain: RowVector4<f64>,
     gain_at: (f64, f64),
-    /// The last LQR input and state, for tests and counters.
-    pub last_input: f64,
-    pub last_state: Vector4<f64>,
     reschedules: u64,
 }
 
@@ -223,8 +220,6 @@ impl WheelBalance {
             position_error: 0.0,
             gain: RowVector4::zeros(),
             gain_at: (0.0, 0.0),
-            last_input: 0.0,
-            last_state: Vector4::zeros(),
             reschedules: 0,
         })
     }
@@ -308,8 +303,6 @@ impl Stage for WheelBalance {
         let x = Vector4::new(self.position_error, s_dot - v_ref, e - a_ref / (omega * omega), e_dot);
         let k = self.gain(omega, dt)?;
         let u = (a_ref - (k * x)[0]).clamp(-self.max_wheel_acceleration, self.max_wheel_acceleration);
-        self.last_input = u;
-        self.last_state = x;
 
         // --- the plan ---
         let plan = frame.plan.write()?;
